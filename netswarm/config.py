@@ -1,0 +1,339 @@
+"""Scenario schema: one frozen, validated description of a run.
+
+A scenario is a TOML file whose tables mirror the classes below. Defaults are the paper's Table V
+(Rc = 300 m, Rd = 260 m, Vmax = 20 m/s, 10 km path, HELLO once a second); everything the paper leaves
+open (thresholds Th1-Th5, strides, the repulsion constant M, timeouts) has a documented default here and
+a note in ``docs/paper-notes.md``.
+
+Invalid input never reaches the simulator: :func:`load_scenario` raises :class:`ScenarioError`, whose
+message is a single line naming the field and the rule it broke, e.g.
+``motion.desired_distance_m: must not exceed radio.range_m (300.0)``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "AdaptiveConfig",
+    "AttractionLaw",
+    "BernoulliLoss",
+    "ConstantLatency",
+    "DistanceLoss",
+    "ExponentialLatency",
+    "GilbertElliottLoss",
+    "LatencyConfig",
+    "LossConfig",
+    "MotionConfig",
+    "NoLoss",
+    "PathConfig",
+    "PathKind",
+    "RadioConfig",
+    "RunConfig",
+    "Scenario",
+    "ScenarioError",
+    "SwarmConfig",
+    "UniformLatency",
+    "WaypointRule",
+    "load_scenario",
+    "parse_scenario",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; ``str()`` is one line naming the field and the rule."""
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+PositiveFloat = Annotated[float, Field(gt=0.0)]
+NonNegativeFloat = Annotated[float, Field(ge=0.0)]
+Vector3 = tuple[float, float, float]
+
+
+# --------------------------------------------------------------------------------------------- radio
+class NoLoss(_Frozen):
+    """Every in-range packet is received."""
+
+    kind: Literal["none"] = "none"
+
+
+class BernoulliLoss(_Frozen):
+    """Each reception is lost independently with probability ``p``."""
+
+    kind: Literal["bernoulli"] = "bernoulli"
+    p: Probability
+
+
+class DistanceLoss(_Frozen):
+    """Loss grows with distance: ``p_loss(d) = loss_at_range * (d / Rc) ** exponent``."""
+
+    kind: Literal["distance"] = "distance"
+    exponent: PositiveFloat = 4.0
+    loss_at_range: Probability = 0.5
+
+
+class GilbertElliottLoss(_Frozen):
+    """Bursty loss: a two-state Markov chain per directed link, stepped once per packet on that link."""
+
+    kind: Literal["gilbert_elliott"] = "gilbert_elliott"
+    p_good_to_bad: Probability = 0.05
+    p_bad_to_good: Probability = 0.3
+    loss_good: Probability = 0.0
+    loss_bad: Probability = 1.0
+
+
+LossConfig = Annotated[
+    NoLoss | BernoulliLoss | DistanceLoss | GilbertElliottLoss, Field(discriminator="kind")
+]
+
+
+class ConstantLatency(_Frozen):
+    kind: Literal["constant"] = "constant"
+    delay_s: NonNegativeFloat = 0.0
+
+
+class UniformLatency(_Frozen):
+    kind: Literal["uniform"] = "uniform"
+    low_s: NonNegativeFloat
+    high_s: NonNegativeFloat
+
+    @model_validator(mode="after")
+    def _ordered(self) -> UniformLatency:
+        if self.high_s < self.low_s:
+            raise ValueError(f"high_s: must be >= low_s ({self.low_s})")
+        return self
+
+
+class ExponentialLatency(_Frozen):
+    """A fixed base delay plus an exponentially distributed queueing delay."""
+
+    kind: Literal["exponential"] = "exponential"
+    base_s: NonNegativeFloat = 0.0
+    mean_s: PositiveFloat
+
+
+LatencyConfig = Annotated[
+    ConstantLatency | UniformLatency | ExponentialLatency, Field(discriminator="kind")
+]
+
+
+class RadioConfig(_Frozen):
+    """The shared medium and the HELLO protocol (paper §II, §IV-A: one HELLO a second)."""
+
+    range_m: PositiveFloat = 300.0
+    hello_period_s: PositiveFloat = 1.0
+    hello_jitter_s: NonNegativeFloat = 0.05
+    neighbour_timeout_s: PositiveFloat = 3.5
+    loss: tuple[LossConfig, ...] = ()
+    latency: LatencyConfig = ConstantLatency()
+
+    @model_validator(mode="after")
+    def _jitter_below_period(self) -> RadioConfig:
+        if self.hello_jitter_s >= self.hello_period_s:
+            raise ValueError(f"hello_jitter_s: must be < hello_period_s ({self.hello_period_s})")
+        return self
+
+
+# --------------------------------------------------------------------------------------------- path
+class PathKind(StrEnum):
+    LINE = "line"
+    SINE = "sine"
+    CIRCLE = "circle"
+    POLYLINE = "polyline"
+
+
+class PathConfig(_Frozen):
+    """The preplanned path P = <P_1 ... P_K> (paper §II).
+
+    ``line``, ``sine`` (one cycle, ``amplitude_m``) and ``circle`` have total length ``length_m`` and
+    start at ``source``; ``direction`` orients the line and the sine's axis. ``polyline`` uses
+    ``waypoints`` as given. Generated paths are sampled every ``waypoint_spacing_m``.
+    """
+
+    kind: PathKind = PathKind.LINE
+    length_m: PositiveFloat = 10_000.0
+    amplitude_m: NonNegativeFloat = 1_500.0
+    source: Vector3 = (0.0, 0.0, 0.0)
+    direction: Vector3 = (1.0, 0.0, 0.0)
+    waypoints: tuple[Vector3, ...] = ()
+    waypoint_spacing_m: PositiveFloat = 200.0
+
+    @model_validator(mode="after")
+    def _shape(self) -> PathConfig:
+        if self.kind is PathKind.POLYLINE:
+            if len(self.waypoints) < 2:
+                raise ValueError(f"waypoints: a polyline needs at least 2 points, got {len(self.waypoints)}")
+            for a, b in zip(self.waypoints, self.waypoints[1:], strict=False):
+                if math.dist(a, b) == 0.0:
+                    raise ValueError("waypoints: consecutive points must differ")
+        elif self.waypoints:
+            raise ValueError(f"waypoints: only allowed when kind = 'polyline' (kind is '{self.kind}')")
+        if math.hypot(*self.direction) == 0.0:
+            raise ValueError("direction: must be a non-zero vector")
+        return self
+
+
+# --------------------------------------------------------------------------------------------- motion
+class AttractionLaw(StrEnum):
+    """Magnitude of the attractive force f_A(i, j) for Rd < D <= Rc.
+
+    ``paper`` is eq. (2) literally, |f_A| = D, which jumps from 0 to Rd at D = Rd; ``spring`` is
+    |f_A| = Rd (D - Rd) / (Rc - Rd): zero at Rd, equal to the paper's Rd at Rc (docs/paper-notes.md).
+    """
+
+    PAPER = "paper"
+    SPRING = "spring"
+
+
+class WaypointRule(StrEnum):
+    """When a robot has "visited" P_{i+1} and turns to P_{i+2}.
+
+    ``radius``: within ``waypoint_radius_m`` of it (the literal reading). ``passed``: that, or it has
+    crossed the plane through P_{i+1} perpendicular to the segment P_i P_{i+1}.
+    """
+
+    RADIUS = "radius"
+    PASSED = "passed"
+
+
+class MotionConfig(_Frozen):
+    """Forces and kinematics, eqs. (1)-(6)."""
+
+    desired_distance_m: PositiveFloat = 260.0
+    v_max_mps: PositiveFloat = 20.0
+    control_period_s: PositiveFloat = 0.5
+    repulsion_m3: PositiveFloat = 2.0e7
+    attraction: AttractionLaw = AttractionLaw.SPRING
+    force_scale_m: PositiveFloat = 40.0
+    guidance_cap_m: PositiveFloat | None = 100.0
+    lateral_gain: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
+    waypoint_rule: WaypointRule = WaypointRule.PASSED
+    waypoint_radius_m: PositiveFloat = 60.0
+    arrival_radius_m: PositiveFloat = 30.0
+    stop_distance_m: PositiveFloat | None = None
+
+
+class AdaptiveConfig(_Frozen):
+    """The self-adaptive mechanism of Table II (ratios alpha_A/alpha_R and beta_G/beta_T)."""
+
+    enabled: bool = True
+    th1_m: NonNegativeFloat = 10.0
+    th2_m: NonNegativeFloat = 10.0
+    th3_m: NonNegativeFloat = 15.0
+    th4_m: NonNegativeFloat = 30.0
+    th5_m: NonNegativeFloat = 30.0
+    delta1: PositiveFloat = 0.02
+    delta2: PositiveFloat = 0.02
+    initial_alpha_ratio: PositiveFloat = 1.0
+    initial_beta_ratio: PositiveFloat = 1.0
+    ratio_min: PositiveFloat = 0.5
+    ratio_max: PositiveFloat = 1.5
+
+    @model_validator(mode="after")
+    def _bounds(self) -> AdaptiveConfig:
+        if self.ratio_max < self.ratio_min:
+            raise ValueError(f"ratio_max: must be >= ratio_min ({self.ratio_min})")
+        for name in ("initial_alpha_ratio", "initial_beta_ratio"):
+            v = getattr(self, name)
+            if not self.ratio_min <= v <= self.ratio_max:
+                raise ValueError(f"{name}: must lie in [ratio_min, ratio_max] = [{self.ratio_min}, {self.ratio_max}]")
+        return self
+
+
+class SwarmConfig(_Frozen):
+    """How many robots, in how many dimensions, deployed how (paper §IV-B: randomly around S)."""
+
+    n_robots: Annotated[int, Field(ge=1)] = 20
+    dimensions: Literal[2, 3] = 2
+    deploy_spacing_m: PositiveFloat | None = None
+
+
+class RunConfig(_Frozen):
+    max_time_s: PositiveFloat = 3_600.0
+    init_max_s: NonNegativeFloat = 120.0
+    init_min_s: NonNegativeFloat = 3.0
+
+
+class Scenario(_Frozen):
+    """A complete run description. Frozen: a run can never change its own inputs."""
+
+    name: str = "unnamed"
+    description: str = ""
+    seed: Annotated[int, Field(ge=0)] = 0
+    swarm: SwarmConfig = SwarmConfig()
+    path: PathConfig = PathConfig()
+    radio: RadioConfig = RadioConfig()
+    motion: MotionConfig = MotionConfig()
+    adaptive: AdaptiveConfig = AdaptiveConfig()
+    run: RunConfig = RunConfig()
+
+    @model_validator(mode="after")
+    def _cross_fields(self) -> Scenario:
+        if self.motion.desired_distance_m > self.radio.range_m:
+            raise ValueError(
+                f"motion.desired_distance_m: must not exceed radio.range_m ({self.radio.range_m})"
+            )
+        if self.swarm.dimensions == 2:
+            z = [self.path.source[2], self.path.direction[2], *(w[2] for w in self.path.waypoints)]
+            if any(v != 0.0 for v in z):
+                raise ValueError("path: swarm.dimensions = 2 needs every z coordinate to be 0")
+        return self
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
+        """A new scenario with dotted-key overrides applied (``{"radio.range_m": 250}``), re-validated."""
+        data = self.model_dump(mode="json")
+        for dotted, value in overrides.items():
+            node = data
+            *parents, leaf = dotted.split(".")
+            for key in parents:
+                if not isinstance(node.get(key), dict):
+                    raise ScenarioError(f"{dotted}: no such field")
+                node = node[key]
+            node[leaf] = value
+        return parse_scenario(data)
+
+
+def _format_error(err: ValidationError) -> str:
+    first = err.errors()[0]
+    loc = ".".join(str(part) for part in first["loc"])
+    msg = first["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg.removeprefix("Value error, ")
+        # A model validator names the field itself ("field: rule"); prefix the enclosing table.
+        if ":" in msg.split(" ")[0]:
+            return f"{loc + '.' if loc else ''}{msg}"
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key"
+    return f"{loc or '<scenario>'}: {msg}"
+
+
+def parse_scenario(data: dict[str, Any]) -> Scenario:
+    """Validate a plain mapping into a :class:`Scenario`, raising a one-line :class:`ScenarioError`."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(_format_error(err)) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ScenarioError(f"{p}: cannot read scenario ({err.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{p}: malformed TOML ({err})") from None
+    return parse_scenario(data)

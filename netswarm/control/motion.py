@@ -1,0 +1,160 @@
+"""Thread C of Table II: the leaderless motion controller, one vectorised round for every robot.
+
+Each robot, from its own believed position, its next waypoint and its own neighbour table only:
+
+1. advances its waypoint index (``motion.waypoint_rule``) — "moves towards P_{i+1} after it visits P_i";
+2. updates its ratios by the self-adaptive rules (Table II; ``control.adaptive``);
+3. computes F_G (eq. 1), F_T (eqs. 2-4) and F_RS (eq. 5) and the velocity (eq. 6);
+4. stops once it has arrived: within ``arrival_radius_m`` of T, or — the paper's "the network iteratively
+   stops around the destination" — on its last leg and within ``stop_distance_m`` (default Rd) of a
+   neighbour whose HELLO says it has arrived. Arrived robots hold still and keep beaconing.
+
+During initialisation (before the travel clock starts) robots feel the topology force only, which spreads
+the random deployment toward the desired spacing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from netswarm.config import Scenario, WaypointRule
+from netswarm.control.adaptive import neighbour_distance_stats, update_ratios, weights_from_ratio
+from netswarm.control.forces import (
+    guidance_force,
+    lane_guidance_force,
+    pair_forces,
+    resultant_force,
+    sum_by_owner,
+    topology_force,
+    velocity_from_force,
+)
+from netswarm.geometry.paths import Path
+from netswarm.protocol.neighbours import TableView
+
+__all__ = ["ControlOutput", "LeaderlessController", "advance_waypoints"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+def advance_waypoints(position: FloatArray, next_index: IntArray, waypoints: FloatArray, *,
+                      rule: WaypointRule, radius_m: float) -> IntArray:
+    """New next-waypoint indices: skip every intermediate waypoint already visited.
+
+    The destination (last waypoint) is never skipped here: reaching it is arrival, decided separately.
+    """
+    idx = next_index.copy()
+    last = waypoints.shape[0] - 1
+    for _ in range(last):
+        cand = np.flatnonzero(idx < last)
+        if cand.shape[0] == 0:
+            break
+        target = waypoints[idx[cand]]
+        offset = position[cand] - target
+        visited = np.einsum("ij,ij->i", offset, offset) <= radius_m * radius_m
+        if rule is WaypointRule.PASSED:
+            # Within radius_m of the plane through P_{i+1} perpendicular to P_i P_{i+1}, or beyond it.
+            seg = target - waypoints[idx[cand] - 1]
+            seg_len = np.sqrt(np.einsum("ij,ij->i", seg, seg))
+            visited |= np.einsum("ij,ij->i", offset, seg) >= -radius_m * seg_len
+        if not visited.any():
+            break
+        idx[cand[visited]] += 1
+    return idx
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    velocity: FloatArray
+    f_guidance: FloatArray
+    f_topology: FloatArray
+    f_resultant: FloatArray
+    newly_arrived: IntArray
+
+
+class LeaderlessController:
+    """Table II for all robots at once; per-robot state is held in arrays indexed by robot id."""
+
+    def __init__(self, scenario: Scenario, path: Path) -> None:
+        n = scenario.swarm.n_robots
+        self.cfg = scenario
+        self.path = path
+        self.n = n
+        self.next_waypoint = np.ones(n, dtype=np.int64) if path.n_waypoints > 1 else np.zeros(n, np.int64)
+        self.alpha_ratio = np.full(n, scenario.adaptive.initial_alpha_ratio)
+        self.beta_ratio = np.full(n, scenario.adaptive.initial_beta_ratio)
+        self.arrived = np.zeros(n, dtype=bool)
+        m = scenario.motion
+        self.stop_distance_m = m.stop_distance_m if m.stop_distance_m is not None else m.desired_distance_m
+
+    def step(self, believed: FloatArray, view: TableView, *, travelling: bool,
+             active: BoolArray) -> ControlOutput:
+        """One control round. ``active`` masks robots that are alive; others get zero velocity."""
+        m = self.cfg.motion
+        n = self.n
+        wp = self.path.waypoints
+        rd, rc = m.desired_distance_m, self.cfg.radio.range_m
+
+        own = believed[view.owner]
+        diff = view.position - own
+        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
+                                         repulsion_m3=m.repulsion_m3, law=m.attraction)
+        sum_a = sum_by_owner(view.owner, f_a_edge, n)
+        sum_r = sum_by_owner(view.owner, f_r_edge, n)
+
+        if self.cfg.adaptive.enabled and travelling:
+            avr, sd, _ = neighbour_distance_stats(view.owner, dist, n)
+            self.alpha_ratio, self.beta_ratio = update_ratios(
+                avr, sd, self.alpha_ratio, self.beta_ratio, self.cfg.adaptive, rd, rc)
+        alpha_a, alpha_r = weights_from_ratio(self.alpha_ratio)
+        f_t = topology_force(sum_a, sum_r, alpha_a, alpha_r)
+
+        newly = np.zeros(0, dtype=np.int64)
+        if travelling:
+            self.next_waypoint = advance_waypoints(believed, self.next_waypoint, wp,
+                                                   rule=m.waypoint_rule, radius_m=m.waypoint_radius_m)
+            newly = self._arrivals(believed, view, dist, active)
+            if m.lateral_gain >= 1.0:
+                f_g = guidance_force(believed, wp[self.next_waypoint], m.guidance_cap_m)
+            else:
+                f_g = lane_guidance_force(believed, wp[self.next_waypoint - 1], wp[self.next_waypoint],
+                                          m.lateral_gain, m.guidance_cap_m)
+            beta_g, beta_t = weights_from_ratio(self.beta_ratio)
+            f_rs = resultant_force(f_g, f_t, beta_g, beta_t)
+        else:
+            f_g = np.zeros((n, 3))
+            f_rs = f_t.copy()
+        vel = velocity_from_force(f_rs, m.v_max_mps, m.force_scale_m)
+        if self.cfg.swarm.dimensions == 2:
+            vel[:, 2] = 0.0
+        vel[self.arrived | ~active] = 0.0
+        return ControlOutput(vel, f_g, f_t, f_rs, newly)
+
+    def _arrivals(self, believed: FloatArray, view: TableView, dist: FloatArray,
+                  active: BoolArray) -> IntArray:
+        last = self.path.n_waypoints - 1
+        moving = active & ~self.arrived
+        on_last_leg = self.next_waypoint == last
+        to_t = np.linalg.norm(believed - self.path.destination, axis=1)
+        radius = self.cfg.motion.arrival_radius_m
+        at_t = to_t <= radius
+        if self.cfg.motion.waypoint_rule is WaypointRule.PASSED:
+            # As for every other waypoint: reaching the plane through T across the last leg counts,
+            # so the front of a wide swarm does not stall abreast of T while nobody can reach T itself.
+            seg = self.path.destination - self.path.waypoints[-2]
+            off = believed - self.path.destination
+            at_t |= off @ seg >= -radius * float(np.linalg.norm(seg))
+        at_t &= on_last_leg
+        # Arrived robots only ever stand around T, so hearing one close by means "I am there too",
+        # whatever intermediate waypoint a crowd kept this robot from passing.
+        near_arrived = np.zeros(self.n, dtype=bool)
+        close = view.arrived & (dist <= self.stop_distance_m)
+        near_arrived[view.owner[close]] = True
+        newly = np.flatnonzero(moving & (at_t | near_arrived))
+        self.arrived[newly] = True
+        return newly

@@ -1,0 +1,115 @@
+"""The preplanned path P = <P_1, ..., P_K> of paper §II, in 3-D.
+
+The paper evaluates three path kinds of fixed total length 10 km (§IV-C.1): a straight line, one cycle of
+a sine curve with amplitude 1500 m, and a circle. Each is generated here as a dense curve of the exact
+total length and then sampled into waypoints every ``waypoint_spacing_m`` of arc length; the first
+waypoint is the source S and the last the destination T. A ``polyline`` path takes its waypoints as
+given. All functions are pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from netswarm.config import PathConfig, PathKind
+
+__all__ = ["Path", "arc_length", "build_path", "resample"]
+
+FloatArray = NDArray[np.float64]
+
+_DENSE_POINTS = 20_001
+
+
+@dataclass(frozen=True)
+class Path:
+    """Waypoints (K, 3) plus the true length of the curve they sample."""
+
+    waypoints: FloatArray
+    length_m: float
+
+    @property
+    def source(self) -> FloatArray:
+        return self.waypoints[0]
+
+    @property
+    def destination(self) -> FloatArray:
+        return self.waypoints[-1]
+
+    @property
+    def n_waypoints(self) -> int:
+        return int(self.waypoints.shape[0])
+
+
+def arc_length(points: FloatArray) -> float:
+    """Length of the polyline through ``points`` (M, 3)."""
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def resample(points: FloatArray, spacing_m: float) -> FloatArray:
+    """Points every ``spacing_m`` of arc length along a dense polyline, always keeping both ends."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate(([0.0], np.cumsum(seg)))
+    total = s[-1]
+    n = max(1, int(np.ceil(total / spacing_m - 1e-9)))
+    targets = np.linspace(0.0, total, n + 1)
+    return np.stack([np.interp(targets, s, points[:, k]) for k in range(3)], axis=1)
+
+
+def _frame(direction: tuple[float, float, float]) -> tuple[FloatArray, FloatArray]:
+    """Unit axis along ``direction`` and a unit lateral axis perpendicular to it.
+
+    The lateral axis lies in the horizontal plane when possible, so a sine in 2-D stays in z = 0.
+    """
+    u = np.asarray(direction, dtype=float)
+    u = u / np.linalg.norm(u)
+    up = np.array([0.0, 0.0, 1.0])
+    lat = np.cross(up, u)
+    if np.linalg.norm(lat) < 1e-9:  # axis is vertical: pick x as lateral
+        lat = np.array([1.0, 0.0, 0.0])
+    return u, lat / np.linalg.norm(lat)
+
+
+def _sine_cycle_length(wavelength: float, amplitude: float) -> float:
+    x = np.linspace(0.0, wavelength, _DENSE_POINTS)
+    y = amplitude * np.sin(2.0 * np.pi * x / wavelength)
+    return float(np.hypot(np.diff(x), np.diff(y)).sum())
+
+
+def _dense_curve(cfg: PathConfig) -> FloatArray:
+    src = np.asarray(cfg.source, dtype=float)
+    axis, lat = _frame(cfg.direction)
+    if cfg.kind is PathKind.LINE:
+        t = np.linspace(0.0, cfg.length_m, 2)
+        return src + t[:, None] * axis
+    if cfg.kind is PathKind.SINE:
+        if cfg.amplitude_m == 0.0:
+            t = np.linspace(0.0, cfg.length_m, 2)
+            return src + t[:, None] * axis
+        # One full cycle whose arc length equals length_m: solve for the wavelength.
+        wavelength = brentq(lambda w: _sine_cycle_length(w, cfg.amplitude_m) - cfg.length_m,
+                            1e-6 * cfg.length_m, cfg.length_m)
+        x = np.linspace(0.0, wavelength, _DENSE_POINTS)
+        y = cfg.amplitude_m * np.sin(2.0 * np.pi * x / wavelength)
+        return src + x[:, None] * axis + y[:, None] * lat
+    if cfg.kind is PathKind.CIRCLE:
+        # A full circle of circumference length_m through the source, centred to the lateral side,
+        # leaving the source along ``direction``: the swarm goes round and comes back to S.
+        r = cfg.length_m / (2.0 * np.pi)
+        centre = src + r * lat
+        phi = np.linspace(0.0, 2.0 * np.pi, _DENSE_POINTS)
+        return centre - r * np.cos(phi)[:, None] * lat + r * np.sin(phi)[:, None] * axis
+    raise ValueError(f"path.kind: no dense curve for {cfg.kind}")
+
+
+def build_path(cfg: PathConfig) -> Path:
+    """The waypoint sequence for a validated path configuration."""
+    if cfg.kind is PathKind.POLYLINE:
+        pts = np.asarray(cfg.waypoints, dtype=float)
+        return Path(waypoints=pts, length_m=arc_length(pts))
+    dense = _dense_curve(cfg)
+    length = arc_length(dense)
+    return Path(waypoints=resample(dense, cfg.waypoint_spacing_m), length_m=length)

@@ -1,0 +1,165 @@
+"""The paper's metrics (§IV-A) and the network/protocol metrics netswarm adds, as pure functions.
+
+Motion metrics: travel time T_travel (mean of the robots' arrival times; plus completion, the last one),
+travel distance L_travel (mean), travel efficiency E_ff = path length / L_travel, travel variance index
+L_var (Jain's index, eq. 8), topology stability S_ta (eq. 9, read as Mean_i{1 - sum_j u_j^i / Q}, on the
+neighbour tables), fraction of control steps with a connected true Rc-graph, member loss at the end,
+deviation of true neighbour distances from Rd, and the closest approach of two robots.
+
+Network metrics: packet delivery ratio and latency (from the medium's counters), and how stale and wrong
+the tables are: age of entries, true in-range neighbours missing from a table, entries for robots that are
+out of range.
+
+:class:`MetricsAccumulator` keeps O(N) running state — nothing grows with run length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["MetricsAccumulator", "RunMetrics", "components", "jain_index"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+def jain_index(values: FloatArray) -> float:
+    """Eq. (8): (sum x)^2 / (N sum x^2); 1 when all equal, 1/N at worst."""
+    x = np.asarray(values, dtype=float)
+    if x.shape[0] == 0:
+        return float("nan")
+    denom = x.shape[0] * float(np.dot(x, x))
+    return float(x.sum() ** 2 / denom) if denom > 0 else 1.0
+
+
+def components(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> tuple[int, IntArray]:
+    """Connected components of the graph on ``nodes`` with edges (src, dst)."""
+    keep = nodes[src] & nodes[dst]
+    g = coo_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])), shape=(n, n))
+    return connected_components(g, directed=False)  # type: ignore[no-any-return]
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """One run's results; every field is a plain number so the record can go to JSON or SQLite."""
+
+    n_robots: int
+    path_length_m: float
+    init_time_s: float
+    init_biconnected: bool
+    arrived_fraction: float
+    travel_time_s: float
+    completion_time_s: float
+    travel_distance_m: float
+    travel_efficiency: float
+    travel_variance_index: float
+    topology_stability: float
+    connected_fraction: float
+    member_loss: int
+    neighbour_deviation_mean_m: float
+    neighbour_deviation_max_m: float
+    final_neighbour_deviation_mean_m: float
+    closest_approach_m: float
+    packets_sent: int
+    packet_delivery_ratio: float
+    latency_mean_s: float
+    latency_max_s: float
+    table_age_mean_s: float
+    table_missing_fraction: float
+    table_out_of_range_fraction: float
+    control_steps: int
+    sim_time_s: float
+    timed_out: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class MetricsAccumulator:
+    """Per-step observations during travel, folded into running sums."""
+
+    def __init__(self, n_robots: int, range_m: float, desired_m: float) -> None:
+        self.n = n_robots
+        self.range_m = range_m
+        self.desired_m = desired_m
+        self.steps = 0
+        self.connected_steps = 0
+        self.changes = np.zeros(n_robots, dtype=np.int64)
+        self._prev_keys: IntArray | None = None
+        self.dev_sum = 0.0
+        self.dev_count = 0
+        self.dev_max = 0.0
+        self.closest_m = math.inf
+        self.age_sum = 0.0
+        self.age_count = 0
+        self.true_links = 0
+        self.missing_links = 0
+        self.table_entries = 0
+        self.out_of_range_entries = 0
+        self.last_dev_mean = float("nan")
+
+    def observe(self, *, alive: BoolArray, src: IntArray, dst: IntArray, dist: FloatArray,
+                near_dist: FloatArray, table_keys: IntArray, table_age_s: FloatArray,
+                table_true_dist: FloatArray) -> bool:
+        """Fold in one control step; returns whether the true Rc-graph was connected."""
+        n = self.n
+        self.steps += 1
+        n_comp, labels = components(n, src, dst, alive)
+        alive_labels = labels[alive]
+        connected = alive_labels.shape[0] == 0 or bool((alive_labels == alive_labels[0]).all())
+        self.connected_steps += int(connected)
+
+        # eq. (9): u_j^i = 1 when robot i's neighbour set differs from the previous round's.
+        if self._prev_keys is not None:
+            changed = np.setxor1d(self._prev_keys, table_keys, assume_unique=True)
+            if changed.shape[0]:
+                self.changes[np.unique(changed // n)] += 1
+        self._prev_keys = table_keys
+
+        if dist.shape[0]:
+            dev = np.abs(dist - self.desired_m)
+            self.dev_sum += float(dev.sum())
+            self.dev_count += int(dev.shape[0])
+            self.dev_max = max(self.dev_max, float(dev.max()))
+            self.last_dev_mean = float(dev.mean())
+        if near_dist.shape[0]:
+            self.closest_m = min(self.closest_m, float(near_dist.min()))
+
+        self.age_sum += float(table_age_s.sum())
+        self.age_count += int(table_age_s.shape[0])
+        true_keys = src * n + dst  # receiver src hears sender dst: symmetric, so either order
+        self.true_links += int(true_keys.shape[0])
+        self.missing_links += int((~np.isin(true_keys, table_keys, assume_unique=True)).sum())
+        self.table_entries += int(table_keys.shape[0])
+        self.out_of_range_entries += int((table_true_dist > self.range_m).sum())
+        return connected
+
+    def stability(self) -> float:
+        if self.steps <= 1:
+            return 1.0
+        q = self.steps - 1
+        return float(np.mean(1.0 - self.changes / q))
+
+    def finish(self, **fields: Any) -> RunMetrics:
+        return RunMetrics(
+            topology_stability=self.stability(),
+            connected_fraction=self.connected_steps / self.steps if self.steps else 1.0,
+            neighbour_deviation_mean_m=self.dev_sum / self.dev_count if self.dev_count else float("nan"),
+            neighbour_deviation_max_m=self.dev_max,
+            final_neighbour_deviation_mean_m=self.last_dev_mean,
+            closest_approach_m=self.closest_m,
+            table_age_mean_s=self.age_sum / self.age_count if self.age_count else float("nan"),
+            table_missing_fraction=self.missing_links / self.true_links if self.true_links else 0.0,
+            table_out_of_range_fraction=(self.out_of_range_entries / self.table_entries
+                                         if self.table_entries else 0.0),
+            control_steps=self.steps,
+            **fields,
+        )

@@ -1,0 +1,48 @@
+"""Thread A of Tables II-III: each robot's asynchronous HELLO broadcast, as a SimPy process.
+
+Robots are not synchronised: each starts at a random phase in [0, period) and then broadcasts every
+``period_s`` plus a uniform jitter in [-jitter_s, +jitter_s] (real radios jitter their beacons precisely
+so that neighbours do not stay in lock-step). The process only schedules work; building the packet and
+deciding who hears it belong to the robot and the medium.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator
+from typing import Any
+
+import numpy as np
+import simpy
+
+from netswarm.radio.packets import Hello
+
+__all__ = ["broadcast_hello"]
+
+
+def broadcast_hello(
+    env: simpy.Environment,
+    robot: int,
+    *,
+    period_s: float,
+    jitter_s: float,
+    rng: np.random.Generator,
+    make_hello: Callable[[int, int], Hello],
+    transmit: Callable[[Hello], None],
+    is_alive: Callable[[int], bool],
+) -> Generator[simpy.Event, Any, None]:
+    """Broadcast ``make_hello(robot, seq)`` once a period until the robot fails."""
+    yield env.timeout(float(rng.uniform(0.0, period_s)))
+    # Draw jitter in blocks: one generator call per 256 beacons instead of one per beacon.
+    block = rng.uniform(-jitter_s, jitter_s, 256).tolist() if jitter_s > 0 else [0.0] * 256
+    seq = 0
+    while is_alive(robot):
+        transmit(make_hello(robot, seq))
+        i = seq % 256
+        if i == 255 and jitter_s > 0:
+            nxt = rng.uniform(-jitter_s, jitter_s, 256).tolist()
+            wait = period_s + block[i]
+            block = nxt
+        else:
+            wait = period_s + block[i]
+        seq += 1
+        yield env.timeout(wait)

@@ -1,0 +1,151 @@
+"""Loss models: small, single-purpose, chained (after ns-3's propagation-loss chain).
+
+Each model answers one question for one broadcast: of these in-range receivers, at these distances,
+which receptions does *this* mechanism destroy? A chain keeps a reception only if every model keeps it,
+so ``[Bernoulli(0.1), Distance(...)]`` composes independent mechanisms. Models never see positions or
+other robots — the medium hands them the already range-limited candidates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from netswarm.config import BernoulliLoss, DistanceLoss, GilbertElliottLoss, LossConfig, NoLoss
+
+__all__ = [
+    "BernoulliLossModel",
+    "DistanceLossModel",
+    "GilbertElliottLossModel",
+    "LossChain",
+    "LossModel",
+    "build_loss_chain",
+]
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+class LossModel(Protocol):
+    name: str
+
+    def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        """True where the reception survives this model."""
+        ...
+
+
+class BernoulliLossModel:
+    """Independent loss with a fixed probability per reception."""
+
+    name = "bernoulli"
+
+    def __init__(self, p: float, rng: np.random.Generator) -> None:
+        self.p = p
+        self._rng = rng
+
+    def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        return self._rng.random(receivers.shape[0]) >= self.p
+
+
+class DistanceLossModel:
+    """Reception probability falling toward the range limit: p_loss = loss_at_range * (d/Rc)^exponent."""
+
+    name = "distance"
+
+    def __init__(self, exponent: float, loss_at_range: float, range_m: float,
+                 rng: np.random.Generator) -> None:
+        self.exponent = exponent
+        self.loss_at_range = loss_at_range
+        self.range_m = range_m
+        self._rng = rng
+
+    def loss_probability(self, distance_m: FloatArray) -> FloatArray:
+        ratio = np.clip(distance_m / self.range_m, 0.0, 1.0)
+        return np.asarray(self.loss_at_range * ratio**self.exponent, dtype=float)
+
+    def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        return self._rng.random(receivers.shape[0]) >= self.loss_probability(distance_m)
+
+
+class GilbertElliottLossModel:
+    """Two-state (good/bad) Markov loss per directed link, stepped once per packet on the link.
+
+    The stationary loss rate is ``(pi_g * loss_good + pi_b * loss_bad)`` with
+    ``pi_b = p_gb / (p_gb + p_bg)``; mean burst length in the bad state is ``1 / p_bg`` packets.
+    A link first seen starts in its stationary distribution.
+    """
+
+    name = "gilbert_elliott"
+
+    def __init__(self, cfg: GilbertElliottLoss, n_robots: int, rng: np.random.Generator) -> None:
+        self.cfg = cfg
+        self._n = n_robots
+        self._rng = rng
+        self._bad: dict[int, bool] = {}
+        denom = cfg.p_good_to_bad + cfg.p_bad_to_good
+        self.stationary_bad = cfg.p_good_to_bad / denom if denom > 0 else 0.0
+
+    @property
+    def stationary_loss(self) -> float:
+        pb = self.stationary_bad
+        return (1.0 - pb) * self.cfg.loss_good + pb * self.cfg.loss_bad
+
+    def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        cfg = self.cfg
+        k = receivers.shape[0]
+        u_state = self._rng.random(k)
+        u_loss = self._rng.random(k)
+        out = np.empty(k, dtype=bool)
+        base = sender * self._n
+        states = self._bad
+        for idx, r in enumerate(receivers.tolist()):
+            key = base + r
+            bad = states.get(key)
+            if bad is None:
+                bad = bool(u_state[idx] < self.stationary_bad)
+            elif bad:
+                bad = not (u_state[idx] < cfg.p_bad_to_good)
+            else:
+                bad = bool(u_state[idx] < cfg.p_good_to_bad)
+            states[key] = bad
+            out[idx] = u_loss[idx] >= (cfg.loss_bad if bad else cfg.loss_good)
+        return out
+
+
+class LossChain:
+    """Applies models in order; a reception survives only if every model keeps it."""
+
+    def __init__(self, models: Sequence[LossModel]) -> None:
+        self.models = tuple(models)
+
+    def __bool__(self) -> bool:
+        return bool(self.models)
+
+    def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        mask = np.ones(receivers.shape[0], dtype=bool)
+        for model in self.models:
+            # Every model draws for every candidate, lost or not, so one model's draws never depend
+            # on another's outcome: switching a model on leaves the others' random streams unchanged.
+            mask &= model.keep(sender, receivers, distance_m)
+        return mask
+
+
+def build_loss_chain(configs: Sequence[LossConfig], *, n_robots: int, range_m: float,
+                     rng_for: dict[str, np.random.Generator]) -> LossChain:
+    """Instantiate a chain from scenario configs; ``rng_for[name]`` gives each model its own stream."""
+    models: list[LossModel] = []
+    for i, cfg in enumerate(configs):
+        rng = rng_for[f"radio.loss.{i}"]
+        if isinstance(cfg, NoLoss):
+            continue
+        if isinstance(cfg, BernoulliLoss):
+            models.append(BernoulliLossModel(cfg.p, rng))
+        elif isinstance(cfg, DistanceLoss):
+            models.append(DistanceLossModel(cfg.exponent, cfg.loss_at_range, range_m, rng))
+        elif isinstance(cfg, GilbertElliottLoss):
+            models.append(GilbertElliottLossModel(cfg, n_robots, rng))
+    return LossChain(models)

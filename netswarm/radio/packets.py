@@ -1,0 +1,35 @@
+"""Frozen payloads that travel through the medium.
+
+The HELLO of Tables II-III carries the sender's id and its position *as it believes it* (GPS errors
+included); the hierarchical index of Table III and the temporary-leader claim of Table IV ride in the same
+packet. A ``NamedTuple`` is immutable and cheap to build, which matters at a million packets a run.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+__all__ = ["NO_HOP", "Hello", "Role"]
+
+NO_HOP = -1
+"""Hop index of a robot that knows no route to a leader (or runs leaderless)."""
+
+
+class Role(IntEnum):
+    LEADERLESS = 0
+    LEADER = 1
+    FOLLOWER = 2
+    FAILED = 3
+
+
+class Hello(NamedTuple):
+    sender: int
+    seq: int
+    sent_at_s: float
+    x_m: float
+    y_m: float
+    z_m: float
+    role: int = Role.LEADERLESS
+    hop_index: int = NO_HOP
+    arrived: bool = False

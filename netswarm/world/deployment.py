@@ -1,0 +1,67 @@
+"""Random deployment around the source, accepted only when the network is biconnected.
+
+Paper §IV-B: "Swarm robots are randomly deployed around the source and are initialized as a biconnected
+network by using the algorithm in [27]" — an algorithm the paper does not print. netswarm's method
+(docs/paper-notes.md, "initialisation"):
+
+1. draw N positions uniformly in a disc (2-D) or ball (3-D) around S whose radius gives one robot per
+   ``spacing^2`` (per ``spacing^3`` in 3-D) on average, spacing defaulting to 0.8 Rd;
+2. accept the draw if the true Rc-graph is biconnected (``networkx.is_biconnected``; for N <= 2, if it
+   is connected); otherwise redraw, shrinking the spacing by 5 % after every 20 rejections;
+3. the simulator then runs a topology-force-only phase (no guidance) until the graph is biconnected and the
+   swarm has settled, and only then starts the travel clock.
+"""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+__all__ = ["deploy", "is_biconnected", "rc_graph"]
+
+FloatArray = NDArray[np.float64]
+
+
+def rc_graph(positions: FloatArray, range_m: float) -> nx.Graph:
+    g = nx.Graph()
+    g.add_nodes_from(range(positions.shape[0]))
+    if positions.shape[0] > 1:
+        g.add_edges_from(cKDTree(positions).query_pairs(range_m, output_type="ndarray").tolist())
+    return g
+
+
+def is_biconnected(positions: FloatArray, range_m: float) -> bool:
+    """Biconnected Rc-graph; for one or two robots, simply connected."""
+    n = positions.shape[0]
+    g = rc_graph(positions, range_m)
+    if n <= 2:
+        return bool(nx.is_connected(g))
+    return bool(nx.is_biconnected(g))
+
+
+def _sample(n: int, dims: int, radius: float, rng: np.random.Generator) -> FloatArray:
+    pts = np.zeros((n, 3))
+    direction = rng.normal(size=(n, dims))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    r = radius * rng.random(n) ** (1.0 / dims)
+    pts[:, :dims] = direction * r[:, None]
+    return pts
+
+
+def deploy(n: int, *, dims: int, source: FloatArray, spacing_m: float, range_m: float,
+           rng: np.random.Generator, max_draws: int = 2_000) -> FloatArray:
+    """N positions around ``source`` forming a biconnected Rc-graph."""
+    spacing = spacing_m
+    for draw in range(max_draws):
+        if dims == 2:
+            radius = spacing * np.sqrt(n / np.pi)
+        else:
+            radius = spacing * np.cbrt(3.0 * n / (4.0 * np.pi))
+        pts = source + _sample(n, dims, radius, rng)
+        if is_biconnected(pts, range_m):
+            return pts
+        if draw % 20 == 19:
+            spacing *= 0.95
+    raise RuntimeError(f"swarm.n_robots: no biconnected deployment of {n} robots in {max_draws} draws")
