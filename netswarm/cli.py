@@ -84,7 +84,8 @@ def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
     console.print(table)
     sim = metrics["sim_time_s"]
     note = " (timed out before every robot arrived)" if metrics["timed_out"] else ""
-    console.print(f"simulated {sim:.0f} s in {wall_s:.2f} s wall ({sim / max(wall_s, 1e-9):.0f}x real time){note}")
+    rtf = sim / max(wall_s, 1e-9)
+    console.print(f"simulated {sim:.0f} s in {wall_s:.2f} s wall ({rtf:.0f}x real time){note}")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

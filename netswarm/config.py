@@ -214,6 +214,7 @@ class MotionConfig(_Frozen):
     control_period_s: PositiveFloat = 0.5
     repulsion_m3: PositiveFloat = 2.0e7
     attraction: AttractionLaw = AttractionLaw.SPRING
+    spring_gain: PositiveFloat | None = None
     force_scale_m: PositiveFloat = 40.0
     guidance_cap_m: PositiveFloat | None = 100.0
     lateral_gain: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
@@ -246,15 +247,21 @@ class AdaptiveConfig(_Frozen):
         for name in ("initial_alpha_ratio", "initial_beta_ratio"):
             v = getattr(self, name)
             if not self.ratio_min <= v <= self.ratio_max:
-                raise ValueError(f"{name}: must lie in [ratio_min, ratio_max] = [{self.ratio_min}, {self.ratio_max}]")
+                raise ValueError(
+                    f"{name}: must lie in [ratio_min, ratio_max] = [{self.ratio_min}, {self.ratio_max}]")
         return self
 
 
 class SwarmConfig(_Frozen):
-    """How many robots, in how many dimensions, deployed how (paper §IV-B: randomly around S)."""
+    """How many robots, in how many dimensions, deployed how (paper §IV-B: randomly around S).
+
+    ``lattice`` places robots on a triangular (2-D) or cubic (3-D) lattice at ``deploy_spacing_m``
+    (default Rd) around S: already biconnected and at rest, for large-swarm experiments.
+    """
 
     n_robots: Annotated[int, Field(ge=1)] = 20
     dimensions: Literal[2, 3] = 2
+    deployment: Literal["random", "lattice"] = "random"
     deploy_spacing_m: PositiveFloat | None = None
 
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 __all__ = ["MetricsAccumulator", "RunMetrics", "components", "jain_index"]
@@ -41,10 +41,17 @@ def jain_index(values: FloatArray) -> float:
 
 
 def components(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> tuple[int, IntArray]:
-    """Connected components of the graph on ``nodes`` with edges (src, dst)."""
+    """Connected components of the graph on ``nodes`` with edges (src, dst), src sorted ascending.
+
+    The medium's pair lists are symmetric and sorted by sender, so they already are a CSR matrix;
+    building it directly and asking for weak components skips scipy's COO conversion and transpose.
+    """
     keep = nodes[src] & nodes[dst]
-    g = coo_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])), shape=(n, n))
-    return connected_components(g, directed=False)  # type: ignore[no-any-return]
+    s, d = src[keep], dst[keep]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(s, minlength=n), out=indptr[1:])
+    g = csr_matrix((np.ones(d.shape[0]), d, indptr), shape=(n, n))
+    return connected_components(g, directed=True, connection="weak")
 
 
 @dataclass(frozen=True)
@@ -112,7 +119,7 @@ class MetricsAccumulator:
         """Fold in one control step; returns whether the true Rc-graph was connected."""
         n = self.n
         self.steps += 1
-        n_comp, labels = components(n, src, dst, alive)
+        _, labels = components(n, src, dst, alive)
         alive_labels = labels[alive]
         connected = alive_labels.shape[0] == 0 or bool((alive_labels == alive_labels[0]).all())
         self.connected_steps += int(connected)

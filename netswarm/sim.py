@@ -34,7 +34,7 @@ from netswarm.radio.medium import ChannelCounters, Medium
 from netswarm.radio.packets import NO_HOP, Hello, Role
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
 from netswarm.rng import Streams
-from netswarm.world.deployment import deploy, is_biconnected
+from netswarm.world.deployment import deploy, deploy_lattice, is_biconnected
 from netswarm.world.kinematics import integrate_motion
 from netswarm.world.state import WorldState
 
@@ -70,9 +70,13 @@ class _Run:
         streams = Streams(seed)
         self.path = build_path(scenario.path)
         rd, rc = scenario.motion.desired_distance_m, scenario.radio.range_m
-        spacing = scenario.swarm.deploy_spacing_m or 0.8 * rd
-        positions = deploy(n, dims=scenario.swarm.dimensions, source=self.path.source,
-                           spacing_m=spacing, range_m=rc, rng=streams.generator("deployment"))
+        if scenario.swarm.deployment == "lattice":
+            positions = deploy_lattice(n, dims=scenario.swarm.dimensions, source=self.path.source,
+                                       spacing_m=scenario.swarm.deploy_spacing_m or rd)
+        else:
+            positions = deploy(n, dims=scenario.swarm.dimensions, source=self.path.source,
+                               spacing_m=scenario.swarm.deploy_spacing_m or 0.8 * rd, range_m=rc,
+                               rng=streams.generator("deployment"))
         self.world = WorldState(positions)
         self.env = simpy.Environment()
         self.tables = NeighbourTables(n, scenario.radio.neighbour_timeout_s)
@@ -132,7 +136,8 @@ class _Run:
         if out.newly_arrived.shape[0]:
             self.arrival_s[out.newly_arrived] = now - self.travel_start_s
             for r in out.newly_arrived.tolist():
-                self.rec.on_run_event(now, "arrived", {"robot": r, "travel_time_s": now - self.travel_start_s})
+                self.rec.on_run_event(now, "arrived",
+                                      {"robot": r, "travel_time_s": now - self.travel_start_s})
 
         connected = True
         if self.travelling:
@@ -220,7 +225,7 @@ class _Run:
 
 def _events(env: simpy.Environment) -> int:
     # SimPy numbers every scheduled event from an itertools.count; its next value is the total so far.
-    return int(next(env._eid))  # type: ignore[attr-defined]
+    return int(next(env._eid))
 
 
 def run(scenario: Scenario, seed: int | None = None, *, recorder: Recorder | None = None,

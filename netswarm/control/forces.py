@@ -62,7 +62,8 @@ def lane_guidance_force(position: FloatArray, start: FloatArray, target: FloatAr
 
 
 def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m: float,
-                repulsion_m3: float, law: AttractionLaw) -> tuple[FloatArray, FloatArray]:
+                repulsion_m3: float, law: AttractionLaw,
+                spring_gain: float | None = None) -> tuple[FloatArray, FloatArray]:
     """Eqs. (2)-(3) per edge: (attractive, repulsive) force on the owner, each (E, 3).
 
     Exactly one of the two is non-zero for an edge (the paper: "only one of these virtual forces acts at
@@ -76,9 +77,9 @@ def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m
     if law is AttractionLaw.PAPER:
         mag_a = np.where(attract, dist, 0.0)
     else:
-        # A spring that is zero at Rd and equals eq. (2)'s magnitude (Rd) at the range limit Rc: as
-        # strong as the paper where a link is about to break, continuous where it is healthy.
-        gain = desired_m / max(range_m - desired_m, 1e-9)
+        # A spring that is zero at Rd; its default gain makes it equal eq. (2)'s magnitude (Rd) at the
+        # range limit Rc: as strong as the paper where a link is about to break, continuous at Rd.
+        gain = desired_m / max(range_m - desired_m, 1e-9) if spring_gain is None else spring_gain
         mag_a = np.where(attract, gain * (dist - desired_m), 0.0)
     repel = (dist > 0.0) & ~attract
     mag_r = np.where(repel, repulsion_m3 / safe**2 - repulsion_m3 / desired_m**2, 0.0)

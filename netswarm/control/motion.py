@@ -103,7 +103,8 @@ class LeaderlessController:
         diff = view.position - own
         dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
-                                         repulsion_m3=m.repulsion_m3, law=m.attraction)
+                                         repulsion_m3=m.repulsion_m3, law=m.attraction,
+                                         spring_gain=m.spring_gain)
         sum_a = sum_by_owner(view.owner, f_a_edge, n)
         sum_r = sum_by_owner(view.owner, f_r_edge, n)
 

@@ -71,31 +71,41 @@ class NeighbourTables:
         self.n = n_robots
         self.timeout_s = timeout_s
         cap = capacity or max(16, 8 * n_robots)
+        self._cap = cap
         self._index: dict[int, int] = {}
         self._free: list[int] = []
-        self._alloc(cap)
         self._next = 0
         self._inbox: list[tuple[float, Hello, IntArray]] = []
+        self._active = np.zeros(cap, dtype=bool)
+        self._owner = np.full(cap, -1, dtype=np.int64)
+        self._nbr = np.full(cap, -1, dtype=np.int64)
+        self._pos = np.zeros((cap, 3))
+        self._heard = np.zeros(cap)
+        self._sent = np.zeros(cap)
+        self._seq = np.full(cap, -1, dtype=np.int64)
+        self._role = np.zeros(cap, dtype=np.int64)
+        self._hop = np.full(cap, -1, dtype=np.int64)
+        self._arrived = np.zeros(cap, dtype=bool)
 
-    def _alloc(self, cap: int) -> None:
-        old = getattr(self, "_cap", 0)
+    def _grow(self) -> None:
+        """Double the slot store (rare: only when more links exist than ever before)."""
+        cap = self._cap * 2
 
-        def grow(name: str, shape: tuple[int, ...], dtype: type, fill: float | int | bool) -> None:
-            arr = np.full(shape, fill, dtype=dtype)
-            if old:
-                arr[:old] = getattr(self, name)
-            setattr(self, name, arr)
+        def grown(arr: np.ndarray, fill: float) -> np.ndarray:
+            out = np.full((cap, *arr.shape[1:]), fill, dtype=arr.dtype)
+            out[: arr.shape[0]] = arr
+            return out
 
-        grow("_active", (cap,), np.bool_, False)
-        grow("_owner", (cap,), np.int64, -1)
-        grow("_nbr", (cap,), np.int64, -1)
-        grow("_pos", (cap, 3), np.float64, 0.0)
-        grow("_heard", (cap,), np.float64, 0.0)
-        grow("_sent", (cap,), np.float64, 0.0)
-        grow("_seq", (cap,), np.int64, -1)
-        grow("_role", (cap,), np.int64, 0)
-        grow("_hop", (cap,), np.int64, -1)
-        grow("_arrived", (cap,), np.bool_, False)
+        self._active = grown(self._active, False)
+        self._owner = grown(self._owner, -1)
+        self._nbr = grown(self._nbr, -1)
+        self._pos = grown(self._pos, 0.0)
+        self._heard = grown(self._heard, 0.0)
+        self._sent = grown(self._sent, 0.0)
+        self._seq = grown(self._seq, -1)
+        self._role = grown(self._role, 0)
+        self._hop = grown(self._hop, -1)
+        self._arrived = grown(self._arrived, False)
         self._cap = cap
 
     # ----------------------------------------------------------------------------------- receive
@@ -108,57 +118,60 @@ class NeighbourTables:
         return len(self._inbox)
 
     def flush(self) -> TableChanges:
-        """Apply every queued arrival in arrival order; newer sequence numbers win."""
+        """Apply every queued arrival; per (owner, neighbour) the newest sequence number wins.
+
+        ``refreshed`` counts entries whose stored HELLO was replaced, ``stale_dropped`` the arrivals that
+        changed nothing (reordered, duplicate, or superseded by a newer HELLO in the same flush).
+        """
         inbox, self._inbox = self._inbox, []
         if not inbox:
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
         n = self.n
+        counts = np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=len(inbox))
+        receivers = np.concatenate([item[2] for item in inbox])
+        fields = np.array([item[1] for item in inbox], dtype=np.float64)  # (M, 9): Hello columns
+        item_of = np.repeat(np.arange(len(inbox)), counts)
+        sender = fields[item_of, 0].astype(np.int64)
+        seq = fields[item_of, 1].astype(np.int64)
+        keys = receivers * n + sender
+        # Newest seq per key; ties (duplicates) resolved to the later arrival.
+        order = np.lexsort((np.arange(keys.shape[0]), seq, keys))
+        ks = keys[order]
+        last = np.flatnonzero(np.append(ks[1:] != ks[:-1], True))
+        pick = order[last]
+        ukeys = keys[pick]
         index = self._index
-        seq_arr = self._seq
-        # Latest accepted packet per slot in this flush: slot -> (seq, inbox position).
-        chosen: dict[int, tuple[int, int]] = {}
-        added: list[int] = []
-        refreshed = 0
-        stale = 0
-        for pos_in_inbox, (_t, hello, receivers) in enumerate(inbox):
-            s, q = hello.sender, hello.seq
-            for r in receivers.tolist():
-                key = r * n + s
-                slot = index.get(key)
-                if slot is None:
-                    slot = self._new_slot(key, r, s)
-                    seq_arr = self._seq  # may have grown
-                    added.append(key)
-                    chosen[slot] = (q, pos_in_inbox)
-                    continue
-                prev = chosen.get(slot)
-                best = prev[0] if prev is not None else int(seq_arr[slot])
-                if q > best:
-                    chosen[slot] = (q, pos_in_inbox)
-                    refreshed += 1
-                else:
-                    stale += 1
-        if chosen:
-            slots = np.fromiter(chosen.keys(), dtype=np.int64, count=len(chosen))
-            which = np.fromiter((v[1] for v in chosen.values()), dtype=np.int64, count=len(chosen))
-            t_arr = np.array([item[0] for item in inbox])
-            fields = np.array([item[1] for item in inbox], dtype=np.float64)  # (M, 9) Hello columns
-            f = fields[which]
-            self._heard[slots] = t_arr[which]
-            self._seq[slots] = f[:, 1].astype(np.int64)
-            self._sent[slots] = f[:, 2]
-            self._pos[slots] = f[:, 3:6]
-            self._role[slots] = f[:, 6].astype(np.int64)
-            self._hop[slots] = f[:, 7].astype(np.int64)
-            self._arrived[slots] = f[:, 8] != 0.0
-        return TableChanges(np.asarray(added, dtype=np.int64), refreshed, stale, _EMPTY_I, _EMPTY_F)
+        slots = np.fromiter((index.get(k, -1) for k in ukeys.tolist()), dtype=np.int64,
+                            count=ukeys.shape[0])
+        is_new = slots < 0
+        accept = is_new.copy()
+        old = ~is_new
+        accept[old] = seq[pick[old]] > self._seq[slots[old]]
+        added = ukeys[is_new]
+        for j in np.flatnonzero(is_new).tolist():
+            k = int(ukeys[j])
+            slots[j] = self._new_slot(k, k // n, k % n)
+        sl = slots[accept]
+        rows = pick[accept]
+        f = fields[item_of[rows]]
+        t_arr = np.fromiter((item[0] for item in inbox), dtype=np.float64, count=len(inbox))
+        self._heard[sl] = t_arr[item_of[rows]]
+        self._seq[sl] = f[:, 1].astype(np.int64)
+        self._sent[sl] = f[:, 2]
+        self._pos[sl] = f[:, 3:6]
+        self._role[sl] = f[:, 6].astype(np.int64)
+        self._hop[sl] = f[:, 7].astype(np.int64)
+        self._arrived[sl] = f[:, 8] != 0.0
+        refreshed = int(accept.sum()) - int(added.shape[0])
+        stale = int(keys.shape[0]) - int(accept.sum())
+        return TableChanges(np.sort(added), refreshed, stale, _EMPTY_I, _EMPTY_F)
 
     def _new_slot(self, key: int, owner: int, nbr: int) -> int:
         if self._free:
             slot = self._free.pop()
         else:
             if self._next >= self._cap:
-                self._alloc(self._cap * 2)
+                self._grow()
             slot = self._next
             self._next += 1
         self._index[key] = slot

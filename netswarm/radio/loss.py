@@ -48,7 +48,7 @@ class BernoulliLossModel:
         self._rng = rng
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
-        return self._rng.random(receivers.shape[0]) >= self.p
+        return np.asarray(self._rng.random(receivers.shape[0]) >= self.p, dtype=bool)
 
 
 class DistanceLossModel:
@@ -97,8 +97,8 @@ class GilbertElliottLossModel:
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
         cfg = self.cfg
         k = receivers.shape[0]
-        u_state = self._rng.random(k)
-        u_loss = self._rng.random(k)
+        u_state: FloatArray = np.asarray(self._rng.random(k))
+        u_loss: FloatArray = np.asarray(self._rng.random(k))
         out = np.empty(k, dtype=bool)
         base = sender * self._n
         states = self._bad
@@ -126,6 +126,8 @@ class LossChain:
         return bool(self.models)
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        if len(self.models) == 1:
+            return self.models[0].keep(sender, receivers, distance_m)
         mask = np.ones(receivers.shape[0], dtype=bool)
         for model in self.models:
             # Every model draws for every candidate, lost or not, so one model's draws never depend

@@ -121,53 +121,64 @@ class Medium:
         self.counters = ChannelCounters()
         self.pairs: PairSet | None = None
         self._alive: BoolArray | None = None
+        self._lists: tuple[list[int], list[int], list[float], list[float], list[float], list[bool]] = (
+            [], [], [], [], [], [])
         self.observer: MediumObserver | None = None
 
     def refresh(self, pos: FloatArray, vel: FloatArray, alive: BoolArray, t0_s: float) -> PairSet:
         """Rebuild the spatial index for the period starting at ``t0_s`` (called by the integrator)."""
-        self.pairs = candidate_pairs(pos, vel, t0_s, self.range_m + self.margin_m)
+        pairs = candidate_pairs(pos, vel, t0_s, self.range_m + self.margin_m)
+        self.pairs = pairs
         self._alive = alive
-        return self.pairs
+        # Per-broadcast work touches ~6 candidates: plain Python lists beat numpy's per-call overhead.
+        self._lists = (pairs.indptr.tolist(), pairs.dst.tolist(), pairs.a.tolist(),
+                       (2.0 * pairs.b).tolist(), pairs.c.tolist(), alive.tolist())
+        return pairs
 
     def transmit(self, hello: Hello) -> None:
         """Broadcast ``hello`` now: decide its receivers and schedule their arrivals."""
-        pairs, alive = self.pairs, self._alive
-        assert pairs is not None and alive is not None, "Medium.refresh must run before transmit"
+        pairs = self.pairs
+        assert pairs is not None, "Medium.refresh must run before transmit"
+        indptr, dst, a, b2, c, alive = self._lists
         now = self.env.now
         ctr = self.counters
         ctr.sent += 1
         s = hello.sender
-        lo, hi = int(pairs.indptr[s]), int(pairs.indptr[s + 1])
-        obs = self.observer
-        if lo == hi:
-            if obs is not None:
-                obs.on_transmit(now, hello, _EMPTY_I, _EMPTY_F, _EMPTY_F)
-            return
         tau = now - pairs.t0_s
-        d2 = pairs.a[lo:hi] + tau * (2.0 * pairs.b[lo:hi] + tau * pairs.c[lo:hi])
-        in_range = d2 <= self._range2
-        cand = pairs.dst[lo:hi]
-        receivers = cand[in_range]
-        n_near_miss = int(hi - lo - receivers.shape[0])
-        ctr.near_out_of_range += n_near_miss
-        if obs is not None and n_near_miss:
-            obs.on_loss(now, hello, cand[~in_range], LossReason.OUT_OF_RANGE)
-        if receivers.shape[0] == 0:
+        r2 = self._range2
+        obs = self.observer
+        recv: list[int] = []
+        d2s: list[float] = []
+        missed: list[int] = []
+        failed: list[int] = []
+        for j in range(indptr[s], indptr[s + 1]):
+            d2 = a[j] + tau * (b2[j] + tau * c[j])
+            if d2 > r2:
+                missed.append(dst[j])
+            elif alive[dst[j]]:
+                recv.append(dst[j])
+                d2s.append(d2)
+            else:
+                failed.append(dst[j])
+        ctr.near_out_of_range += len(missed)
+        ctr.in_range += len(recv) + len(failed)
+        ctr.lost_receiver_failed += len(failed)
+        if obs is not None:
+            if missed:
+                obs.on_loss(now, hello, np.array(missed, dtype=np.int64), LossReason.OUT_OF_RANGE)
+            if failed:
+                obs.on_loss(now, hello, np.array(failed, dtype=np.int64), LossReason.RECEIVER_FAILED)
+        if not recv:
             if obs is not None:
                 obs.on_transmit(now, hello, _EMPTY_I, _EMPTY_F, _EMPTY_F)
             return
-        distance = np.sqrt(np.maximum(d2[in_range], 0.0))
-        ctr.in_range += receivers.shape[0]
-        listening = alive[receivers]
-        if not listening.all():
-            ctr.lost_receiver_failed += int((~listening).sum())
-            if obs is not None:
-                obs.on_loss(now, hello, receivers[~listening], LossReason.RECEIVER_FAILED)
-            receivers, distance = receivers[listening], distance[listening]
+        receivers = np.array(recv, dtype=np.int64)
+        distance = np.sqrt(np.maximum(np.array(d2s), 0.0))
         if self.loss:
             keep = self.loss.keep(s, receivers, distance)
-            if not keep.all():
-                ctr.lost_channel += int((~keep).sum())
+            n_keep = int(np.count_nonzero(keep))
+            if n_keep < receivers.shape[0]:
+                ctr.lost_channel += receivers.shape[0] - n_keep
                 if obs is not None:
                     obs.on_loss(now, hello, receivers[~keep], LossReason.CHANNEL)
                 receivers, distance = receivers[keep], distance[keep]
@@ -180,17 +191,18 @@ class Medium:
         delays = self.delay.delays(n)
         if isinstance(delays, float):
             ctr.latency_sum_s += delays * n
-            ctr.latency_max_s = max(ctr.latency_max_s, delays)
+            if delays > ctr.latency_max_s:
+                ctr.latency_max_s = delays
             self._schedule(delays, hello, receivers)
-            lat = np.full(n, delays)
-        else:
-            ctr.latency_sum_s += float(delays.sum())
-            ctr.latency_max_s = max(ctr.latency_max_s, float(delays.max()))
-            for d, r in zip(delays.tolist(), receivers.tolist(), strict=True):
-                self._schedule(d, hello, np.array([r], dtype=np.int64))
-            lat = delays
+            if obs is not None:
+                obs.on_transmit(now, hello, receivers, distance, np.full(n, delays))
+            return
+        ctr.latency_sum_s += float(delays.sum())
+        ctr.latency_max_s = max(ctr.latency_max_s, float(delays.max()))
+        for d, r in zip(delays.tolist(), receivers.tolist(), strict=True):
+            self._schedule(d, hello, np.array([r], dtype=np.int64))
         if obs is not None:
-            obs.on_transmit(now, hello, receivers, distance, lat)
+            obs.on_transmit(now, hello, receivers, distance, delays)
 
     def _schedule(self, delay_s: float, hello: Hello, receivers: IntArray) -> None:
         if delay_s == 0.0:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["deploy", "is_biconnected", "rc_graph"]
+__all__ = ["deploy", "deploy_lattice", "is_biconnected", "rc_graph"]
 
 FloatArray = NDArray[np.float64]
 
@@ -55,13 +55,29 @@ def deploy(n: int, *, dims: int, source: FloatArray, spacing_m: float, range_m: 
     """N positions around ``source`` forming a biconnected Rc-graph."""
     spacing = spacing_m
     for draw in range(max_draws):
-        if dims == 2:
-            radius = spacing * np.sqrt(n / np.pi)
-        else:
-            radius = spacing * np.cbrt(3.0 * n / (4.0 * np.pi))
+        # Radius giving one robot per spacing^2 (disc) or spacing^3 (ball) on average.
+        radius = spacing * (np.sqrt(n / np.pi) if dims == 2 else np.cbrt(3.0 * n / (4.0 * np.pi)))
         pts = source + _sample(n, dims, radius, rng)
         if is_biconnected(pts, range_m):
             return pts
         if draw % 20 == 19:
             spacing *= 0.95
     raise RuntimeError(f"swarm.n_robots: no biconnected deployment of {n} robots in {max_draws} draws")
+
+
+def deploy_lattice(n: int, *, dims: int, source: FloatArray, spacing_m: float) -> FloatArray:
+    """The N lattice points nearest ``source``: triangular in 2-D, cubic in 3-D, at ``spacing_m``."""
+    k = int(np.ceil((n if dims == 2 else np.cbrt(n)) ** (0.5 if dims == 2 else 1.0))) + 2
+    r = np.arange(-k, k + 1, dtype=float)
+    if dims == 2:
+        i, j = np.meshgrid(r, r, indexing="ij")
+        pts = np.zeros((i.size, 3))
+        pts[:, 0] = (i + 0.5 * j).ravel() * spacing_m
+        pts[:, 1] = (j * np.sqrt(3.0) / 2.0).ravel() * spacing_m
+    else:
+        i, j, k3 = np.meshgrid(r, r, r, indexing="ij")
+        pts = np.stack((i.ravel(), j.ravel(), k3.ravel()), axis=1) * spacing_m
+    d = np.linalg.norm(pts, axis=1)
+    # Sort by distance, ties broken by coordinates, so the chosen set is deterministic.
+    order = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], np.round(d, 6)))
+    return source + pts[order[:n]]

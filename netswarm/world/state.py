@@ -44,5 +44,9 @@ class WorldState:
         return self.pos + self.gps_offset
 
     def believed_position_at(self, robot: int, t_s: float) -> tuple[float, float, float]:
-        p = self.pos[robot] + self.vel[robot] * (t_s - self.t0_s) + self.gps_offset[robot]
-        return float(p[0]), float(p[1]), float(p[2])
+        # Scalar maths on Python floats: this runs once per HELLO, where numpy's per-call cost dominates.
+        dt = t_s - self.t0_s
+        px, py, pz = self.pos[robot].tolist()
+        vx, vy, vz = self.vel[robot].tolist()
+        ex, ey, ez = self.gps_offset[robot].tolist()
+        return px + vx * dt + ex, py + vy * dt + ey, pz + vz * dt + ez
