@@ -21,8 +21,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 __all__ = ["MetricsAccumulator", "RunMetrics", "components", "jain_index"]
 
@@ -41,17 +39,28 @@ def jain_index(values: FloatArray) -> float:
 
 
 def components(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> tuple[int, IntArray]:
-    """Connected components of the graph on ``nodes`` with edges (src, dst), src sorted ascending.
+    """Connected components of the graph on ``nodes`` with edges (src, dst); src sorted ascending.
 
-    The medium's pair lists are symmetric and sorted by sender, so they already are a CSR matrix;
-    building it directly and asking for weak components skips scipy's COO conversion and transpose.
+    Min-label propagation with pointer jumping, all in numpy: each round a node takes the smallest label
+    among itself and its neighbours (a segmented ``minimum.reduceat`` over the sender-sorted edge list),
+    then jumps to its label's label. Robots outside ``nodes`` are singletons. Labels are 0..k-1 in order
+    of each component's smallest member.
     """
     keep = nodes[src] & nodes[dst]
     s, d = src[keep], dst[keep]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(s, minlength=n), out=indptr[1:])
-    g = csr_matrix((np.ones(d.shape[0]), d, indptr), shape=(n, n))
-    return connected_components(g, directed=True, connection="weak")
+    labels = np.arange(n, dtype=np.int64)
+    if s.shape[0]:
+        starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
+        heads = s[starts]
+        while True:
+            new = labels.copy()
+            new[heads] = np.minimum(labels[heads], np.minimum.reduceat(labels[d], starts))
+            new = new[new]
+            if np.array_equal(new, labels):
+                break
+            labels = new
+    uniq, inverse = np.unique(labels, return_inverse=True)
+    return int(uniq.shape[0]), inverse.astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -144,7 +153,11 @@ class MetricsAccumulator:
         self.age_count += int(table_age_s.shape[0])
         true_keys = src * n + dst  # receiver src hears sender dst: symmetric, so either order
         self.true_links += int(true_keys.shape[0])
-        self.missing_links += int((~np.isin(true_keys, table_keys, assume_unique=True)).sum())
+        # Both key lists are sorted and unique, so membership is one searchsorted.
+        pos = np.searchsorted(table_keys, true_keys)
+        found = pos < table_keys.shape[0]
+        found[found] = table_keys[pos[found]] == true_keys[found]
+        self.missing_links += int(true_keys.shape[0] - np.count_nonzero(found))
         self.table_entries += int(table_keys.shape[0])
         self.out_of_range_entries += int((table_true_dist > self.range_m).sum())
         return connected
