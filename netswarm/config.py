@@ -178,6 +178,10 @@ class PathConfig(_Frozen):
                     raise ValueError("waypoints: consecutive points must differ")
         elif self.waypoints:
             raise ValueError(f"waypoints: only allowed when kind = 'polyline' (kind is '{self.kind}')")
+        if self.kind is PathKind.SINE and self.length_m <= 4.0 * self.amplitude_m:
+            # One sine cycle of amplitude A is always longer than 4A: no wavelength fits.
+            raise ValueError(f"amplitude_m: one sine cycle needs length_m > 4 * amplitude_m "
+                             f"({4.0 * self.amplitude_m})")
         if math.hypot(*self.direction) == 0.0:
             raise ValueError("direction: must be a non-zero vector")
         return self
@@ -297,7 +301,7 @@ class Scenario(_Frozen):
         return self
 
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
-        """A new scenario with dotted-key overrides applied (``{"radio.range_m": 250}``), re-validated."""
+        """A new scenario with dotted-key overrides applied (``{"radio.range_m": 350}``), re-validated."""
         data = self.model_dump(mode="json")
         for dotted, value in overrides.items():
             node = data

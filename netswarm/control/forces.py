@@ -73,6 +73,8 @@ def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     safe = np.where(dist > 0.0, dist, 1.0)
     unit = diff / safe[:, None]
+    # Closer than a millimetre, the repulsion is held at its 1 mm value: finite, still enormous.
+    safe = np.maximum(safe, 1e-3)
     attract = dist > desired_m
     if law is AttractionLaw.PAPER:
         mag_a = np.where(attract, dist, 0.0)

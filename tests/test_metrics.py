@@ -1,0 +1,200 @@
+"""Tests for netswarm.metrics: Jain's index, connected components and the running accumulator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from netswarm.metrics import MetricsAccumulator, components, jain_index
+
+N = 4
+RC = 300.0
+RD = 260.0
+_E_I = np.zeros(0, dtype=np.int64)
+_E_F = np.zeros(0, dtype=np.float64)
+
+# Filler for the RunMetrics fields the accumulator does not compute itself.
+_FINISH_FIELDS = dict(
+    n_robots=N, path_length_m=1.0, init_time_s=0.0, init_biconnected=True, arrived_fraction=1.0,
+    travel_time_s=1.0, completion_time_s=1.0, travel_distance_m=1.0, travel_efficiency=1.0,
+    travel_variance_index=1.0, member_loss=0, packets_sent=0, packet_delivery_ratio=1.0,
+    latency_mean_s=0.0, latency_max_s=0.0, sim_time_s=1.0, timed_out=False,
+)
+
+
+def _edges(pairs: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """Symmetric edge list sorted by src ascending (as the medium produces it)."""
+    both = sorted({(a, b) for a, b in pairs} | {(b, a) for a, b in pairs})
+    if not both:
+        return _E_I, _E_I
+    arr = np.array(both, dtype=np.int64)
+    return arr[:, 0].copy(), arr[:, 1].copy()
+
+
+# --------------------------------------------------------------------------------------- jain_index
+def test_jain_index_is_one_for_equal_values():
+    assert jain_index(np.full(7, 123.4)) == pytest.approx(1.0)
+
+
+def test_jain_index_is_one_over_n_for_single_nonzero():
+    assert jain_index(np.array([0.0, 0.0, 5.0, 0.0, 0.0])) == pytest.approx(1.0 / 5.0)
+
+
+def test_jain_index_matches_eq8_by_hand():
+    # (1 + 2 + 3)^2 / (3 * (1 + 4 + 9)) = 36 / 42
+    assert jain_index(np.array([1.0, 2.0, 3.0])) == pytest.approx(36.0 / 42.0)
+
+
+def test_jain_index_of_empty_is_nan():
+    assert math.isnan(jain_index(np.zeros(0)))
+
+
+@given(st.lists(st.floats(min_value=0.0, max_value=1e6), min_size=1, max_size=30))
+def test_jain_index_lies_between_one_over_n_and_one(values):
+    x = np.array(values)
+    j = jain_index(x)
+    assert 1.0 / x.shape[0] - 1e-12 <= j <= 1.0 + 1e-12
+
+
+# --------------------------------------------------------------------------------------- components
+def test_components_counts_two_groups():
+    src, dst = _edges([(0, 1), (1, 2), (3, 4)])
+    n_comp, labels = components(5, src, dst, np.ones(5, dtype=bool))
+    assert n_comp == 2
+    assert labels[0] == labels[1] == labels[2]
+    assert labels[3] == labels[4]
+    assert labels[0] != labels[3]
+
+
+def test_components_without_edges_are_singletons():
+    n_comp, labels = components(3, _E_I, _E_I, np.ones(3, dtype=bool))
+    assert n_comp == 3
+    assert len(set(labels.tolist())) == 3
+
+
+def test_components_single_chain_is_connected():
+    src, dst = _edges([(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)])
+    n_comp, _ = components(6, src, dst, np.ones(6, dtype=bool))
+    assert n_comp == 1
+
+
+def test_components_ignore_edges_through_excluded_nodes():
+    src, dst = _edges([(0, 1), (1, 2), (3, 4)])
+    nodes = np.array([True, False, True, True, True])
+    _, labels = components(5, src, dst, nodes)
+    assert labels[0] != labels[2]  # their only link ran through node 1
+    assert labels[3] == labels[4]
+
+
+def test_components_match_networkx_on_random_graphs():
+    nx = pytest.importorskip("networkx")
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        n = int(rng.integers(1, 15))
+        pairs = [(int(a), int(b)) for a, b in rng.integers(0, n, size=(int(rng.integers(0, 2 * n)), 2))
+                 if a != b]
+        src, dst = _edges(pairs)
+        n_comp, labels = components(n, src, dst, np.ones(n, dtype=bool))
+        g = nx.Graph()
+        g.add_nodes_from(range(n))
+        g.add_edges_from(pairs)
+        assert n_comp == nx.number_connected_components(g)
+        for comp in nx.connected_components(g):
+            assert len({int(labels[v]) for v in comp}) == 1
+
+
+# ------------------------------------------------------------------------------ MetricsAccumulator
+def _observe(acc: MetricsAccumulator, *, keys, pairs=((0, 1), (1, 2), (2, 3)), alive=None) -> bool:
+    src, dst = _edges(list(pairs))
+    return acc.observe(
+        alive=np.ones(acc.n, dtype=bool) if alive is None else np.asarray(alive, dtype=bool),
+        src=src, dst=dst, dist=np.full(src.shape[0], RD), near_dist=np.full(src.shape[0], RD),
+        table_keys=np.array(sorted(keys), dtype=np.int64),
+        table_age_s=np.zeros(len(keys)), table_true_dist=np.full(len(keys), RD),
+    )
+
+
+def _key(owner: int, neighbour: int) -> int:
+    return owner * N + neighbour
+
+
+BASE_KEYS = [_key(0, 1), _key(1, 0), _key(1, 2), _key(2, 1), _key(2, 3), _key(3, 2)]
+
+
+def test_stability_is_one_when_table_keys_never_change():
+    acc = MetricsAccumulator(N, RC, RD)
+    for _ in range(6):
+        _observe(acc, keys=BASE_KEYS)
+    assert acc.stability() == 1.0
+
+
+def test_stability_drops_by_one_over_nq_when_one_robot_changes_once():
+    steps = 6
+    q = steps - 1  # transitions between consecutive observations
+    acc = MetricsAccumulator(N, RC, RD)
+    for t in range(steps):
+        keys = [*BASE_KEYS, _key(0, 3)] if t >= 3 else BASE_KEYS  # robot 0 gains a neighbour once
+        _observe(acc, keys=keys)
+    assert acc.stability() == pytest.approx(1.0 - (1.0 / q) / N)
+
+
+def test_stability_counts_each_changed_step_per_robot():
+    steps = 5
+    q = steps - 1
+    acc = MetricsAccumulator(N, RC, RD)
+    for t in range(steps):
+        # robot 2 loses neighbour 3 at t=2 and gets it back at t=3: two changed transitions
+        keys = [k for k in BASE_KEYS if k != _key(2, 3)] if t == 2 else BASE_KEYS
+        _observe(acc, keys=keys)
+    np.testing.assert_array_equal(acc.changes, [0, 0, 2, 0])
+    assert acc.stability() == pytest.approx(1.0 - (2.0 / q) / N)
+
+
+def test_stability_with_single_observation_is_one():
+    acc = MetricsAccumulator(N, RC, RD)
+    _observe(acc, keys=BASE_KEYS)
+    assert acc.stability() == 1.0
+
+
+def test_observe_reports_connectivity_of_true_graph():
+    acc = MetricsAccumulator(N, RC, RD)
+    assert _observe(acc, keys=BASE_KEYS) is True
+    assert _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (2, 3))) is False
+
+
+def test_dead_isolated_robot_does_not_break_connectivity():
+    acc = MetricsAccumulator(N, RC, RD)
+    assert _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (1, 2)), alive=[True, True, True, False]) is True
+
+
+def test_connected_fraction_counts_connected_steps():
+    acc = MetricsAccumulator(N, RC, RD)
+    pattern = [True, True, False, True, False]
+    for ok in pattern:
+        _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (1, 2), (2, 3)) if ok else ((0, 1), (2, 3)))
+    assert acc.steps == 5
+    assert acc.connected_steps == 3
+    result = acc.finish(**_FINISH_FIELDS)
+    assert result.connected_fraction == pytest.approx(3.0 / 5.0)
+    assert result.control_steps == 5
+    assert result.topology_stability == 1.0
+
+
+def test_finish_reports_neighbour_deviation_and_table_errors():
+    acc = MetricsAccumulator(N, RC, RD)
+    src, dst = _edges([(0, 1)])
+    acc.observe(alive=np.ones(N, dtype=bool), src=src, dst=dst,
+                dist=np.array([250.0, 280.0]), near_dist=np.array([250.0, 280.0]),
+                table_keys=np.array([_key(0, 1), _key(2, 3)], dtype=np.int64),
+                table_age_s=np.array([1.0, 3.0]), table_true_dist=np.array([250.0, 400.0]))
+    r = acc.finish(**_FINISH_FIELDS)
+    assert r.neighbour_deviation_mean_m == pytest.approx(15.0)
+    assert r.neighbour_deviation_max_m == pytest.approx(20.0)
+    assert r.closest_approach_m == pytest.approx(250.0)
+    assert r.table_age_mean_s == pytest.approx(2.0)
+    assert r.table_missing_fraction == pytest.approx(0.5)  # key 1*4+0 is missing from the tables
+    assert r.table_out_of_range_fraction == pytest.approx(0.5)
