@@ -278,7 +278,8 @@ class RunConfig(_Frozen):
 class Scenario(_Frozen):
     """A complete run description. Frozen: a run can never change its own inputs."""
 
-    name: str = "unnamed"
+    # Names become file names (``<name>-seed<seed>.json``): no path separators, no leading dot.
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=120)] = "unnamed"
     description: str = ""
     seed: Annotated[int, Field(ge=0)] = 0
     swarm: SwarmConfig = SwarmConfig()
@@ -343,6 +344,8 @@ def load_scenario(path: str | Path) -> Scenario:
         text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise ScenarioError(f"{p}: cannot read scenario ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{p}: not a UTF-8 text file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -100,6 +100,7 @@ class _Run:
         self.arrival_s = np.full(n, np.nan)
         self.done = False
         self.timed_out = False
+        self.end_s = 0.0
         for i in range(n):
             self.env.process(broadcast_hello(
                 self.env, i, period_s=scenario.radio.hello_period_s,
@@ -161,11 +162,10 @@ class _Run:
         if not self.travelling:
             self._maybe_start_travel(now)
         elif bool((self.controller.arrived | ~world.alive).all()):
-            self.done = True
+            self.done, self.end_s = True, now
             return False
         if now + sc.motion.control_period_s > sc.run.max_time_s:
-            self.timed_out = True
-            self.done = True
+            self.timed_out, self.done, self.end_s = True, True, now
             return False
         return True
 
@@ -215,10 +215,11 @@ class _Run:
             packet_delivery_ratio=ctr.delivery_ratio,
             latency_mean_s=ctr.mean_latency_s,
             latency_max_s=ctr.latency_max_s,
-            sim_time_s=float(self.env.now),
+            # The last control step, not env.now: HELLO processes wake once more before they stop.
+            sim_time_s=self.end_s,
             timed_out=self.timed_out,
         )
-        self.rec.on_run_event(self.env.now, "end", metrics.as_dict())
+        self.rec.on_run_event(self.end_s, "end", metrics.as_dict())
         return RunResult(self.sc, self.seed, metrics, ctr, wall_s, _events(self.env),
                          world.pos.copy(), self.arrival_s.copy())
 

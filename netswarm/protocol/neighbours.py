@@ -129,13 +129,16 @@ class NeighbourTables:
         n = self.n
         counts = np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=len(inbox))
         receivers = np.concatenate([item[2] for item in inbox])
+        if receivers.shape[0] == 0:
+            return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
         fields = np.array([item[1] for item in inbox], dtype=np.float64)  # (M, 9): Hello columns
         item_of = np.repeat(np.arange(len(inbox)), counts)
         sender = fields[item_of, 0].astype(np.int64)
         seq = fields[item_of, 1].astype(np.int64)
         keys = receivers * n + sender
-        # Newest seq per key; ties (duplicates) resolved to the later arrival.
-        order = np.lexsort((np.arange(keys.shape[0]), seq, keys))
+        # Newest seq per key; a duplicate of the same seq keeps the earlier arrival, as applying the
+        # arrivals one by one would (the second copy is not newer, so it changes nothing).
+        order = np.lexsort((-np.arange(keys.shape[0]), seq, keys))
         ks = keys[order]
         last = np.flatnonzero(np.append(ks[1:] != ks[:-1], True))
         pick = order[last]

@@ -30,7 +30,7 @@ class ConstantDelay:
     constant = True
 
     def __init__(self, delay_s: float) -> None:
-        self.delay_s = delay_s
+        self.delay_s = float(delay_s)
 
     def delays(self, n: int) -> float:
         return self.delay_s
