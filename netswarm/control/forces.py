@@ -107,15 +107,18 @@ def resultant_force(f_g: FloatArray, f_t: FloatArray, beta_g: FloatArray, beta_t
     return beta_g[:, None] * f_g + beta_t[:, None] * f_t
 
 
+def _speed(mag: FloatArray, v_max_mps: float, force_scale_m: float) -> FloatArray:
+    return np.arctan(mag / force_scale_m) * (2.0 / np.pi) * v_max_mps
+
+
 def speed_from_force(force: FloatArray, v_max_mps: float, force_scale_m: float = 1.0) -> FloatArray:
     """Eq. (6): a speed in [0, Vmax) increasing with |F_RS|."""
-    mag = np.linalg.norm(force, axis=-1)
-    return np.arctan(mag / force_scale_m) * (2.0 / np.pi) * v_max_mps
+    return _speed(np.linalg.norm(force, axis=-1), v_max_mps, force_scale_m)
 
 
 def velocity_from_force(force: FloatArray, v_max_mps: float, force_scale_m: float = 1.0) -> FloatArray:
     """Move along the direction of F_RS at the speed of eq. (6)."""
     mag = np.linalg.norm(force, axis=-1)
-    speed = np.arctan(mag / force_scale_m) * (2.0 / np.pi) * v_max_mps
+    speed = _speed(mag, v_max_mps, force_scale_m)
     scale = np.where(mag > 0.0, speed / np.where(mag > 0.0, mag, 1.0), 0.0)
     return force * scale[:, None]

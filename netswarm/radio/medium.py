@@ -120,7 +120,6 @@ class Medium:
         self._deliver = deliver
         self.counters = ChannelCounters()
         self.pairs: PairSet | None = None
-        self._alive: BoolArray | None = None
         self._lists: tuple[list[int], list[int], list[float], list[float], list[float], list[bool]] = (
             [], [], [], [], [], [])
         self.observer: MediumObserver | None = None
@@ -129,7 +128,6 @@ class Medium:
         """Rebuild the spatial index for the period starting at ``t0_s`` (called by the integrator)."""
         pairs = candidate_pairs(pos, vel, t0_s, self.range_m + self.margin_m)
         self.pairs = pairs
-        self._alive = alive
         # Per-broadcast work touches ~6 candidates: plain Python lists beat numpy's per-call overhead.
         self._lists = (pairs.indptr.tolist(), pairs.dst.tolist(), pairs.a.tolist(),
                        (2.0 * pairs.b).tolist(), pairs.c.tolist(), alive.tolist())
