@@ -1,8 +1,10 @@
-"""Command line: ``netswarm run SCENARIO [--seed N] [--out DIR]`` and ``netswarm check SCENARIO``.
+"""Command line: ``netswarm run SCENARIO [--seed N] [--out DIR] [--mcap FILE] [--live]``, ``netswarm check
+SCENARIO``, and ``netswarm metrics FILE.mcap`` / ``netswarm info FILE.mcap`` for recorded runs.
 
-Exit status: 0 success, 2 bad input (one line on stderr naming the field and the rule), 130 interrupted.
-Results are written atomically (temporary file, then rename), so a failed or interrupted run never leaves
-a partial ``metrics.json``.
+Exit status: 0 success, 1 the log could not be written (e.g. full disk), 2 bad input (one line on stderr
+naming the field and the rule), 130 interrupted (Ctrl-C or SIGTERM). Results are written atomically
+(temporary file, then rename), so a failed or interrupted run never leaves a partial ``metrics.json``;
+an interrupted ``--mcap`` recording is finished and kept as ``<stem>.incomplete.mcap``.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +25,7 @@ from netswarm.config import Scenario, ScenarioError, load_scenario
 
 __all__ = ["main"]
 
+EXIT_WRITE_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
@@ -69,6 +74,18 @@ _TABLE_ROWS: list[tuple[str, str, str]] = [
     ("packets_sent", "HELLOs sent", "{}"),
 ]
 
+# Shown for runs with a leader (paper §III-B); leaderless runs have no hop indices to report.
+_HIERARCHY_ROWS: list[tuple[str, str, str]] = [
+    ("strategy", "Strategy", "{}"),
+    ("leader_id", "Leader (robot id)", "{}"),
+    ("hop_correct_fraction", "Hop indices equal to true hops", "{:.4f}"),
+    ("hop_settle_s", "Hop indices first all correct", "{:.1f} s"),
+    ("lost_leader_max", "Followers without index (worst step)", "{}"),
+    ("lost_leader_final", "Followers without index (end)", "{}"),
+    ("hop_phantom_steps", "Steps with an index cut off from leader", "{}"),
+    ("hop_index_max", "Largest hop index", "{}"),
+]
+
 
 def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
     from rich.console import Console
@@ -77,13 +94,17 @@ def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
     table = Table(title=title, title_justify="left")
     table.add_column("metric")
     table.add_column("value", justify="right")
-    for key, label, fmt in _TABLE_ROWS:
+    rows = _TABLE_ROWS + (_HIERARCHY_ROWS if metrics.get("strategy", "leaderless") != "leaderless" else [])
+    for key, label, fmt in rows:
         v = metrics[key]
         table.add_row(label, "n/a" if isinstance(v, float) and math.isnan(v) else fmt.format(v))
     console = Console()
     console.print(table)
     sim = metrics["sim_time_s"]
     note = " (timed out before every robot arrived)" if metrics["timed_out"] else ""
+    if wall_s <= 0.0:  # recomputed from a log: there is no wall time to report
+        console.print(f"simulated {sim:.0f} s{note}")
+        return
     rtf = sim / max(wall_s, 1e-9)
     console.print(f"simulated {sim:.0f} s in {wall_s:.2f} s wall ({rtf:.0f}x real time){note}")
 
@@ -109,11 +130,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
         def progress_cb(now: float, total: float) -> None:
             progress_ctx.update(task, completed=now)
 
-    if progress_ctx is not None:
-        with progress_ctx:
-            result = run(scenario, seed, progress=progress_cb)
+    recorder = _build_recorder(args, scenario, seed)
+    if recorder is not None:
+        try:
+            with recorder:
+                result = _run_with_progress(run, scenario, seed, progress_ctx, progress_cb, recorder)
+        except KeyboardInterrupt:
+            if recorder.final_path is not None:
+                print(f"netswarm: incomplete log kept as {recorder.final_path}", file=sys.stderr)
+            raise
+        if recorder.final_path is not None and not args.quiet:
+            print(f"log written to {recorder.final_path}")
     else:
-        result = run(scenario, seed)
+        result = _run_with_progress(run, scenario, seed, progress_ctx, progress_cb, None)
     record = describe(result)
     record["scenario_file"] = str(args.scenario)
     record["command"] = sys.argv
@@ -126,10 +155,67 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_with_progress(run: Any, scenario: Scenario, seed: int, progress_ctx: Any, progress_cb: Any,
+                       recorder: Any) -> Any:
+    if progress_ctx is not None:
+        with progress_ctx:
+            return run(scenario, seed, progress=progress_cb, recorder=recorder)
+    return run(scenario, seed, recorder=recorder)
+
+
+def _build_recorder(args: argparse.Namespace, scenario: Scenario, seed: int) -> Any:
+    """The MCAP recorder for ``--mcap`` / ``--live``, or None when neither is asked for."""
+    if args.mcap is None and not args.live:
+        return None
+    from netswarm.record.mcap_sink import LiveOptions, McapRecorder
+
+    if args.scene_rate < 0:
+        raise ScenarioError("--scene-rate: must be >= 0")
+    live = None
+    if args.live:
+        live = LiveOptions(host=args.host, port=args.port, speed=args.speed)
+    rec = McapRecorder(scenario, seed, path=args.mcap, scene_rate_hz=args.scene_rate,
+                       command=sys.argv, live=live)
+    if live is not None and not args.quiet:
+        print(f"live view: ws://{args.host}:{rec.live_port} (Foxglove: open connection, "
+              f"Foxglove WebSocket), paced at {args.speed:g}x", file=sys.stderr)
+    return rec
+
+
+def _cmd_metrics(args: argparse.Namespace) -> int:
+    from netswarm.record.replay import metrics_from_log
+
+    lm = metrics_from_log(args.log)
+    record = {"scenario": lm.metadata.get("scenario_name"), "seed": int(lm.metadata.get("seed", "0")),
+              "complete": lm.complete, "metrics": lm.metrics.as_dict()}
+    if not lm.complete:
+        print(f"netswarm: warning: {args.log} is marked incomplete "
+              f"({lm.metadata.get('end_reason')}); metrics cover the recorded part only", file=sys.stderr)
+    if args.json:
+        print(json.dumps(_json_safe(record), indent=2, sort_keys=True))
+    else:
+        _print_metrics(lm.metrics.as_dict(), f"{args.log}  (recomputed from the log, {lm.steps} steps)",
+                       0.0)
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from netswarm.record.replay import format_info, info
+
+    print(format_info(info(args.log)))
+    return 0
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     scenario: Scenario = load_scenario(args.scenario)
     print(f"{args.scenario}: ok ({scenario.name}, N={scenario.swarm.n_robots}, path={scenario.path.kind})")
     return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from netswarm.experiments.command import sweep_command
+
+    return sweep_command(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -141,10 +227,31 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     r.add_argument("--out", default="out", help="directory for the metrics JSON (default: out)")
     r.add_argument("--quiet", action="store_true", help="print nothing; just write the JSON")
+    r.add_argument("--mcap", type=Path, default=None, metavar="FILE",
+                   help="record every event to FILE (MCAP, opens in Foxglove)")
+    r.add_argument("--scene-rate", type=float, default=2.0, metavar="HZ",
+                   help="3-D scene updates per simulated second (default 2; 0: none)")
+    r.add_argument("--live", action="store_true", help="serve a live Foxglove WebSocket view")
+    r.add_argument("--host", default="127.0.0.1", help="live view address (default 127.0.0.1)")
+    r.add_argument("--port", type=int, default=8765, help="live view port (default 8765; 0: any free)")
+    r.add_argument("--speed", type=float, default=1.0,
+                   help="live view pace in simulated seconds per second (default 1; 0: unpaced)")
     r.set_defaults(func=_cmd_run)
+    m = sub.add_parser("metrics", help="recompute a recorded run's metrics from its MCAP log")
+    m.add_argument("log", type=Path)
+    m.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    m.set_defaults(func=_cmd_metrics)
+    i = sub.add_parser("info", help="summarise an MCAP log: topics, counts, duration, scenario")
+    i.add_argument("log", type=Path)
+    i.set_defaults(func=_cmd_info)
     c = sub.add_parser("check", help="validate a scenario file")
     c.add_argument("scenario", type=Path)
     c.set_defaults(func=_cmd_check)
+    from netswarm.experiments.command import add_arguments as add_sweep_arguments
+
+    w = sub.add_parser("sweep", help="run a sweep file on Dask into an SQLite store, or export it as CSV")
+    add_sweep_arguments(w)
+    w.set_defaults(func=_cmd_sweep)
     return p
 
 
@@ -154,14 +261,29 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "seed", None) is not None and args.seed < 0:
         print("netswarm: error: --seed: must be >= 0", file=sys.stderr)
         return EXIT_BAD_INPUT
+    from netswarm.record.errors import LogError, RecordingError
+
+    # SIGTERM ends a run the way Ctrl-C does, so an MCAP recording is finished and kept.
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt) if on_main_thread else None
     try:
         return int(args.func(args))
-    except ScenarioError as err:
+    except (ScenarioError, LogError) as err:
         print(f"netswarm: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except RecordingError as err:
+        print(f"netswarm: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT if err.bad_input else EXIT_WRITE_FAILED
     except KeyboardInterrupt:
         print("netswarm: interrupted; no results written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if on_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

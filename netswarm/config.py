@@ -28,7 +28,9 @@ __all__ = [
     "DistanceLoss",
     "ExponentialLatency",
     "GilbertElliottLoss",
+    "HopRule",
     "LatencyConfig",
+    "LeaderConfig",
     "LossConfig",
     "MotionConfig",
     "NoLoss",
@@ -38,6 +40,7 @@ __all__ = [
     "RunConfig",
     "Scenario",
     "ScenarioError",
+    "Strategy",
     "SwarmConfig",
     "UniformLatency",
     "WaypointRule",
@@ -157,7 +160,9 @@ class PathConfig(_Frozen):
 
     ``line``, ``sine`` (one cycle, ``amplitude_m``) and ``circle`` have total length ``length_m`` and
     start at ``source``; ``direction`` orients the line and the sine's axis. ``polyline`` uses
-    ``waypoints`` as given. Generated paths are sampled every ``waypoint_spacing_m``.
+    ``waypoints`` as given. Generated paths are sampled every ``waypoint_spacing_m``. A ``circle`` is
+    an arc of ``arc_deg`` degrees and arc length ``length_m``: by default the half circle from S to the
+    diametrically opposite T; 360 is the full circle back to S (docs/paper-notes.md, "Path kinds").
     """
 
     kind: PathKind = PathKind.LINE
@@ -167,6 +172,7 @@ class PathConfig(_Frozen):
     direction: Vector3 = (1.0, 0.0, 0.0)
     waypoints: tuple[Vector3, ...] = ()
     waypoint_spacing_m: PositiveFloat = 200.0
+    arc_deg: float = Field(default=180.0, gt=0.0, le=360.0)
 
     @model_validator(mode="after")
     def _shape(self) -> PathConfig:
@@ -269,6 +275,132 @@ class SwarmConfig(_Frozen):
     deploy_spacing_m: PositiveFloat | None = None
 
 
+class Strategy(StrEnum):
+    """Who knows the path (paper §III-A, §III-B, Fig. 9).
+
+    ``leaderless``: every robot knows P and runs Table II. ``hierarchical``: one leader knows P and runs
+    Table II; followers run Table III (eq. 7: attraction only from lower hop indices). ``egalitarian``:
+    the same leader, but followers treat all neighbours alike (eq. 4 over N(i), no guidance).
+    """
+
+    LEADERLESS = "leaderless"
+    HIERARCHICAL = "hierarchical"
+    EGALITARIAN = "egalitarian"
+
+
+class HopRule(StrEnum):
+    """How a follower derives its hop index from its table (``netswarm.protocol.hierarchy``).
+
+    ``paper``: 1 + the lowest index in the table (§III-B). ``robust``: the same over entries whose leader
+    epoch is fresh, dropping the index when the leader's epoch stops advancing or the index exceeds a bound.
+    """
+
+    PAPER = "paper"
+    ROBUST = "robust"
+
+
+class LeaderConfig(_Frozen):
+    """The leader/follower organisation of §III-B and its hop-index protocol (docs/paper-notes.md).
+
+    ``leader_id`` names the leader; without it the robot nearest the deployment's centroid leads (Fig. 5(a):
+    "a leader located in the center"), or with ``choice = "front"`` the robot furthest along the path's
+    first leg. ``leader_timeout_s``, ``epoch_window_s`` and ``max_hop_index`` (default N - 1) tune the
+    robust rule only.
+    """
+
+    strategy: Strategy = Strategy.LEADERLESS
+    leader_id: Annotated[int, Field(ge=0)] | None = None
+    choice: Literal["centre", "front"] = "centre"
+    hop_rule: HopRule = HopRule.ROBUST
+    leader_timeout_s: PositiveFloat = 6.0
+    epoch_window_s: PositiveFloat = 8.0
+    max_hop_index: Annotated[int, Field(ge=1)] | None = None
+
+
+# --------------------------------------------------------------------------------------------- faults
+class NoGpsError(_Frozen):
+    kind: Literal["none"] = "none"
+
+
+class UniformGpsError(_Frozen):
+    """The paper's §IV-D: an error of uniform magnitude in [0, max_m], uniform direction, redrawn for
+    every robot at every control step."""
+
+    kind: Literal["uniform"] = "uniform"
+    max_m: NonNegativeFloat = 5.0
+
+
+class GaussianGpsError(_Frozen):
+    """Independent zero-mean normal error of ``sigma_m`` per axis (per moving axis in 2-D), redrawn for
+    every robot at every control step."""
+
+    kind: Literal["gaussian"] = "gaussian"
+    sigma_m: NonNegativeFloat = 2.0
+
+
+GpsErrorConfig = Annotated[NoGpsError | UniformGpsError | GaussianGpsError, Field(discriminator="kind")]
+
+
+class FailureConfig(_Frozen):
+    """Robots that fail at ``at_s`` seconds after the travel clock starts: the listed ``robots``, or
+    ``count`` live robots drawn at random (never the leader). A failed robot neither moves, sends nor
+    receives."""
+
+    at_s: NonNegativeFloat
+    robots: tuple[Annotated[int, Field(ge=0)], ...] = ()
+    count: Annotated[int, Field(ge=0)] = 0
+
+    @model_validator(mode="after")
+    def _which(self) -> FailureConfig:
+        if bool(self.robots) == bool(self.count):
+            raise ValueError("robots: give exactly one of robots (a list of ids) or count (> 0)")
+        return self
+
+
+class LossBurstConfig(_Frozen):
+    """Every reception between ``start_s`` and ``end_s`` (travel clock) is lost with probability ``p``."""
+
+    start_s: NonNegativeFloat
+    end_s: PositiveFloat
+    p: Probability = 1.0
+
+    @model_validator(mode="after")
+    def _window(self) -> LossBurstConfig:
+        if self.end_s <= self.start_s:
+            raise ValueError(f"end_s: must be after start_s ({self.start_s})")
+        return self
+
+
+class JammedRegionConfig(_Frozen):
+    """A sphere (a vertical cylinder in 2-D) of ``radius_m`` around ``centre`` where no robot receives
+    anything between ``start_s`` and ``end_s`` (travel clock; ``end_s`` omitted: until the end)."""
+
+    centre: Vector3
+    radius_m: PositiveFloat
+    start_s: NonNegativeFloat = 0.0
+    end_s: PositiveFloat | None = None
+
+    @model_validator(mode="after")
+    def _window(self) -> JammedRegionConfig:
+        if self.end_s is not None and self.end_s <= self.start_s:
+            raise ValueError(f"end_s: must be after start_s ({self.start_s})")
+        return self
+
+
+class FaultsConfig(_Frozen):
+    """Fault injection (issue #6; the paper's §IV-D GPS errors and robot failures, plus network faults).
+
+    Times of failures, loss bursts and jamming count from the start of travel (the paper's clock).
+    ``clock_drift_ppm``: each robot's HELLO period is scaled by (1 + d), d uniform in +-drift ppm.
+    """
+
+    gps: GpsErrorConfig = NoGpsError()
+    failures: tuple[FailureConfig, ...] = ()
+    loss_bursts: tuple[LossBurstConfig, ...] = ()
+    jammed: tuple[JammedRegionConfig, ...] = ()
+    clock_drift_ppm: Annotated[float, Field(ge=0.0, lt=1e6)] = 0.0
+
+
 class RunConfig(_Frozen):
     max_time_s: PositiveFloat = 3_600.0
     init_max_s: NonNegativeFloat = 120.0
@@ -287,6 +419,8 @@ class Scenario(_Frozen):
     radio: RadioConfig = RadioConfig()
     motion: MotionConfig = MotionConfig()
     adaptive: AdaptiveConfig = AdaptiveConfig()
+    leader: LeaderConfig = LeaderConfig()
+    faults: FaultsConfig = FaultsConfig()
     run: RunConfig = RunConfig()
 
     @model_validator(mode="after")
@@ -295,6 +429,14 @@ class Scenario(_Frozen):
             raise ValueError(
                 f"motion.desired_distance_m: must not exceed radio.range_m ({self.radio.range_m})"
             )
+        for k, failure in enumerate(self.faults.failures):
+            bad = [r for r in failure.robots if r >= self.swarm.n_robots]
+            if bad:
+                raise ValueError(f"faults.failures.{k}.robots: ids must be < swarm.n_robots "
+                                 f"({self.swarm.n_robots}), got {bad}")
+        if self.leader.leader_id is not None and self.leader.leader_id >= self.swarm.n_robots:
+            raise ValueError(
+                f"leader.leader_id: must be < swarm.n_robots ({self.swarm.n_robots})")
         if self.swarm.dimensions == 2:
             z = [self.path.source[2], self.path.direction[2], *(w[2] for w in self.path.waypoints)]
             if any(v != 0.0 for v in z):

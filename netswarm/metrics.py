@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MetricsAccumulator", "RunMetrics", "components", "jain_index"]
+__all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "jain_index"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -34,32 +34,41 @@ def jain_index(values: FloatArray) -> float:
     x = np.asarray(values, dtype=float)
     if x.shape[0] == 0:
         return float("nan")
+    top = float(np.abs(x).max())
+    if top > 0.0:
+        x = x / top  # the index is scale-free; scaling keeps tiny distances from underflowing in x^2
     denom = x.shape[0] * float(np.dot(x, x))
     return float(x.sum() ** 2 / denom) if denom > 0 else 1.0
 
 
-def components(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> tuple[int, IntArray]:
-    """Connected components of the graph on ``nodes`` with edges (src, dst); src sorted ascending.
+def component_minima(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
+    """For every robot, the smallest id in its connected component (edges (src, dst), src sorted).
 
     Min-label propagation with pointer jumping, all in numpy: each round a node takes the smallest label
     among itself and its neighbours (a segmented ``minimum.reduceat`` over the sender-sorted edge list),
-    then jumps to its label's label. Robots outside ``nodes`` are singletons. Labels are 0..k-1 in order
-    of each component's smallest member.
+    then jumps to its label's label. Robots outside ``nodes`` are singletons.
     """
-    keep = nodes[src] & nodes[dst]
-    s, d = src[keep], dst[keep]
+    if not nodes.all():
+        keep = nodes[src] & nodes[dst]
+        src, dst = src[keep], dst[keep]
     labels = np.arange(n, dtype=np.int64)
-    if s.shape[0]:
-        starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
-        heads = s[starts]
+    if src.shape[0]:
+        starts = np.flatnonzero(np.concatenate(([True], src[1:] != src[:-1])))
+        heads = src[starts]
         while True:
             new = labels.copy()
-            new[heads] = np.minimum(labels[heads], np.minimum.reduceat(labels[d], starts))
+            new[heads] = np.minimum(labels[heads], np.minimum.reduceat(labels[dst], starts))
             new = new[new]
             if np.array_equal(new, labels):
                 break
             labels = new
-    uniq, inverse = np.unique(labels, return_inverse=True)
+    return labels
+
+
+def components(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> tuple[int, IntArray]:
+    """Connected components of the graph on ``nodes``: (count, labels 0..k-1 in order of each
+    component's smallest member). Robots outside ``nodes`` are singletons."""
+    uniq, inverse = np.unique(component_minima(n, src, dst, nodes), return_inverse=True)
     return int(uniq.shape[0]), inverse.astype(np.int64)
 
 
@@ -94,6 +103,16 @@ class RunMetrics:
     control_steps: int
     sim_time_s: float
     timed_out: bool
+    # The leader/follower organisation (§III-B; netswarm.hierarchy_metrics). Leaderless runs keep these
+    # values: no leader, no indices.
+    strategy: str = "leaderless"
+    leader_id: int = -1
+    hop_correct_fraction: float = math.nan
+    hop_settle_s: float = math.nan
+    lost_leader_max: int = 0
+    lost_leader_final: int = 0
+    hop_phantom_steps: int = 0
+    hop_index_max: int = -1
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -128,13 +147,13 @@ class MetricsAccumulator:
         """Fold in one control step; returns whether the true Rc-graph was connected."""
         n = self.n
         self.steps += 1
-        _, labels = components(n, src, dst, alive)
-        alive_labels = labels[alive]
-        connected = alive_labels.shape[0] == 0 or bool((alive_labels == alive_labels[0]).all())
+        # Connected iff every live robot's component has the same smallest member.
+        alive_min = component_minima(n, src, dst, alive)[alive]
+        connected = alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
         self.connected_steps += int(connected)
 
         # eq. (9): u_j^i = 1 when robot i's neighbour set differs from the previous round's.
-        if self._prev_keys is not None:
+        if self._prev_keys is not None and not np.array_equal(self._prev_keys, table_keys):
             changed = np.setxor1d(self._prev_keys, table_keys, assume_unique=True)
             if changed.shape[0]:
                 self.changes[np.unique(changed // n)] += 1

@@ -22,19 +22,24 @@ import numpy as np
 import simpy
 
 from netswarm import __version__
-from netswarm.config import Scenario
+from netswarm.config import Scenario, Strategy
+from netswarm.control.follower import FollowerController
 from netswarm.control.motion import LeaderlessController
 from netswarm.geometry.paths import build_path
+from netswarm.hierarchy_metrics import HopMetricsAccumulator
 from netswarm.metrics import MetricsAccumulator, RunMetrics, components, jain_index
 from netswarm.protocol.hello import broadcast_hello
+from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
 from netswarm.protocol.neighbours import NeighbourTables
 from netswarm.radio.delay import build_delay_model
-from netswarm.radio.loss import build_loss_chain
+from netswarm.radio.jamming import JammedRegions
+from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
 from netswarm.radio.medium import ChannelCounters, Medium
 from netswarm.radio.packets import NO_HOP, Hello, Role
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
 from netswarm.rng import Streams
 from netswarm.world.deployment import deploy, deploy_lattice, is_biconnected
+from netswarm.world.faults import clock_periods, fail_robots, gps_offsets
 from netswarm.world.kinematics import integrate_motion
 from netswarm.world.state import WorldState
 
@@ -82,17 +87,43 @@ class _Run:
         self.tables = NeighbourTables(n, scenario.radio.neighbour_timeout_s)
         loss_rngs = {f"radio.loss.{i}": streams.generator(f"radio.loss.{i}")
                      for i in range(len(scenario.radio.loss))}
+        loss = build_loss_chain(scenario.radio.loss, n_robots=n, range_m=rc, rng_for=loss_rngs)
+        faults = scenario.faults
+        if faults.loss_bursts:
+            loss = LossChain([*loss.models, WindowedLossModel(
+                [(b.start_s, b.end_s, b.p) for b in faults.loss_bursts], self.travel_clock_s,
+                streams.generator("faults.loss_bursts"))])
         self.medium = Medium(
             self.env, range_m=rc, max_speed_mps=scenario.motion.v_max_mps,
-            period_s=scenario.motion.control_period_s,
-            loss=build_loss_chain(scenario.radio.loss, n_robots=n, range_m=rc, rng_for=loss_rngs),
+            period_s=scenario.motion.control_period_s, loss=loss,
             delay=build_delay_model(scenario.radio.latency, streams.generator("radio.latency")),
             deliver=self.tables.receive,
+            jam=JammedRegions(faults.jammed, dims=scenario.swarm.dimensions, clock=self.travel_clock_s),
         )
         self.medium.observer = recorder.medium_observer()
-        self.controller = LeaderlessController(scenario, self.path)
         self.role = np.full(n, int(Role.LEADERLESS), dtype=np.int64)
         self.hop = np.full(n, NO_HOP, dtype=np.int64)
+        self.leader_seq = np.full(n, -1, dtype=np.int64)
+        self.controller: LeaderlessController
+        self.leader = -1
+        self.hierarchy: HopIndexProtocol | None = None
+        self.hop_metrics: HopMetricsAccumulator | None = None
+        lc = scenario.leader
+        if lc.strategy is Strategy.LEADERLESS:
+            self.controller = LeaderlessController(scenario, self.path)
+        else:
+            # §III-B: one leader knows P; hop indices travel in the HELLOs (protocol.hierarchy).
+            self.leader = choose_leader(positions, self.path.waypoints, leader_id=lc.leader_id,
+                                        choice=lc.choice)
+            self.hierarchy = HopIndexProtocol(
+                n, self.leader, lc.hop_rule, control_period_s=scenario.motion.control_period_s,
+                timeout_s=lc.leader_timeout_s, window_s=lc.epoch_window_s,
+                max_index=lc.max_hop_index if lc.max_hop_index is not None else max(1, n - 1))
+            self.hop, self.leader_seq = self.hierarchy.hop, self.hierarchy.epoch
+            self.role[:] = int(Role.FOLLOWER)
+            self.role[self.leader] = int(Role.LEADER)
+            self.controller = FollowerController(scenario, self.path, self.leader, self.hop)
+            self.hop_metrics = HopMetricsAccumulator(n, self.leader)
         self.metrics = MetricsAccumulator(n, rc, rd)
         self.travelling = False
         self.travel_start_s = float("nan")
@@ -101,9 +132,23 @@ class _Run:
         self.done = False
         self.timed_out = False
         self.end_s = 0.0
+        self._step_count = 0
+        self._advertised_step = -1
+        self._advertised: list[tuple[int, int, bool, int]] = []
+        self._gps_rng = streams.generator("faults.gps")
+        self.travel_started = self.env.event()
+        self.n_failed = 0
+        if faults.failures:
+            ids = np.arange(n)
+            self.env.process(fail_robots(
+                self.env, faults.failures, travel_started=self.travel_started,
+                candidates=lambda: ids[self.world.alive & (ids != self.leader)], fail=self.fail_robot,
+                rng=streams.generator("faults.failures")))
+        periods = clock_periods(scenario.radio.hello_period_s, n, faults.clock_drift_ppm,
+                                streams.generator("faults.clock"))
         for i in range(n):
             self.env.process(broadcast_hello(
-                self.env, i, period_s=scenario.radio.hello_period_s,
+                self.env, i, period_s=periods[i],
                 jitter_s=scenario.radio.hello_jitter_s, rng=streams.generator("hello", i),
                 make_hello=self.make_hello, transmit=self.medium.transmit, is_alive=self.is_alive))
         self.env.process(integrate_motion(self.env, scenario.motion.control_period_s, self.step))
@@ -112,27 +157,62 @@ class _Run:
     def is_alive(self, robot: int) -> bool:
         return bool(self.world.alive[robot]) and not self.done
 
+    def travel_clock_s(self) -> float:
+        """Seconds since the travel clock started (NaN before): the time base of injected faults."""
+        return self.env.now - self.travel_start_s
+
+    def fail_robot(self, robot: int) -> None:
+        """Robot failure (paper §IV-D): it stops here and now, and neither sends nor hears again."""
+        if not self.world.alive[robot]:
+            return
+        now = self.env.now
+        self.world.stop(robot, now)
+        self.world.alive[robot] = False
+        self.n_failed += 1
+        self.medium.mark_failed(robot)
+        self.tables.drop_owner(robot)
+        self.role[robot] = int(Role.FAILED)
+        self.rec.on_run_event(now, "failed", {"robot": robot, "travel_time_s": now - self.travel_start_s})
+
     def make_hello(self, robot: int, seq: int) -> Hello:
         now = self.env.now
         x, y, z = self.world.believed_position_at(robot, now)
-        return Hello(robot, seq, now, x, y, z, int(self.role[robot]), int(self.hop[robot]),
-                     bool(self.controller.arrived[robot]))
+        if self._advertised_step != self._step_count:
+            # What a HELLO advertises beyond position changes only at control steps: convert it once
+            # per step rather than indexing numpy arrays on every HELLO.
+            self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
+                                        self.controller.arrived.tolist(), self.leader_seq.tolist(),
+                                        strict=True))
+            self._advertised_step = self._step_count
+        return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
 
     # ------------------------------------------------------------------------------- the step
     def step(self, now: float) -> bool:
         sc, world = self.sc, self.world
+        self._step_count += 1
         world.advance(now)
         added = self.tables.flush()
+        if self.n_failed:
+            # Arrivals already in flight when a robot failed land in its table: a dead robot keeps none.
+            self.tables.drop_owners(~world.alive)
+        offsets = gps_offsets(sc.faults.gps, self.n, sc.swarm.dimensions, self._gps_rng)
+        if offsets is not None:
+            world.gps_offset[:] = offsets
+            world.invalidate()
         expired = self.tables.expire(now)
         if added.added.shape[0] or expired.expired.shape[0]:
             self.rec.on_table_changes(now, added)
             self.rec.on_table_changes(now, expired)
         view = self.tables.view()
+        if self.hierarchy is not None:
+            self.hierarchy.update(view, now)
         believed = world.believed_positions()
         out = self.controller.step(believed, view, travelling=self.travelling, active=world.alive)
-        world.vel = out.velocity
+        world.set_velocity(out.velocity)
         pairs = self.medium.refresh(world.pos, world.vel, world.alive, now)
         src, dst, dist = pairs.true_pairs(sc.radio.range_m)
+        if self.hop_metrics is not None:
+            self.hop_metrics.observe(now, self.hop, world.alive, src, dst, travelling=self.travelling)
 
         if out.newly_arrived.shape[0]:
             self.arrival_s[out.newly_arrived] = now - self.travel_start_s
@@ -142,7 +222,7 @@ class _Run:
 
         connected = True
         if self.travelling:
-            d = world.pos[view.owner] - world.pos[view.neighbour]
+            d = np.take(world.pos, view.owner, axis=0) - np.take(world.pos, view.neighbour, axis=0)
             connected = self.metrics.observe(
                 alive=world.alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                 table_keys=view.keys(self.n), table_age_s=now - view.heard_at_s,
@@ -153,9 +233,9 @@ class _Run:
                 believed_position=believed, velocity=out.velocity, f_guidance=out.f_guidance,
                 f_topology=out.f_topology, f_resultant=out.f_resultant,
                 alpha_ratio=self.controller.alpha_ratio, beta_ratio=self.controller.beta_ratio,
-                next_waypoint=self.controller.next_waypoint, role=self.role, hop_index=self.hop,
+                next_waypoint=self.controller.next_waypoint, role=self.role, hop_index=self.hop.copy(),
                 arrived=self.controller.arrived.copy(), alive=world.alive.copy(), connected=connected,
-                table=view, true_src=src, true_dst=dst))
+                table=view, true_src=src, true_dst=dst, odometer_m=world.odometer_m.copy()))
         if self.progress is not None:
             self.progress(now, sc.run.max_time_s)
 
@@ -175,10 +255,13 @@ class _Run:
             return
         speed = np.linalg.norm(self.world.vel, axis=1)
         settled = bool((speed <= 0.1 * sc.motion.v_max_mps).all())
+        if not settled and now < sc.run.init_max_s:
+            return  # biconnectivity cannot end the phase yet: skip the graph check
         bic = is_biconnected(self.world.pos, sc.radio.range_m)
         if (bic and settled) or now >= sc.run.init_max_s:
             self.travelling = True
             self.travel_start_s = now
+            self.travel_started.succeed(now)
             self.init_biconnected = bic
             self.world.odometer_m[:] = 0.0
             self.rec.on_run_event(now, "travel_start", {"biconnected": bic, "settled": settled})
@@ -218,6 +301,9 @@ class _Run:
             # The last control step, not env.now: HELLO processes wake once more before they stop.
             sim_time_s=self.end_s,
             timed_out=self.timed_out,
+            strategy=str(self.sc.leader.strategy),
+            leader_id=self.leader,
+            **(self.hop_metrics.finish() if self.hop_metrics is not None else {}),
         )
         self.rec.on_run_event(self.end_s, "end", metrics.as_dict())
         return RunResult(self.sc, self.seed, metrics, ctr, wall_s, _events(self.env),
@@ -236,7 +322,9 @@ def run(scenario: Scenario, seed: int | None = None, *, recorder: Recorder | Non
     rec = recorder if recorder is not None else NullRecorder()
     t0 = time.perf_counter()
     r = _Run(scenario, s, rec, progress)
-    rec.on_run_event(0.0, "start", {"seed": s, "scenario": scenario.name})
+    # The pair radius lets a log reader rebuild the medium's candidate pairs (closest approach).
+    rec.on_run_event(0.0, "start", {"seed": s, "scenario": scenario.name,
+                                    "pair_radius_m": r.medium.range_m + r.medium.margin_m})
     r.env.run()
     return r.finish(time.perf_counter() - t0)
 

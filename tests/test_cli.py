@@ -179,7 +179,8 @@ def test_check_returns_2_on_an_invalid_file(tmp_path: Path, capsys) -> None:
     assert "motion.desired_distance_m" in lines[0]
 
 
-@pytest.mark.parametrize("path", sorted(Path(__file__).parents[1].glob("scenarios/**/*.toml")),
+@pytest.mark.parametrize("path", sorted(p for p in Path(__file__).parents[1].glob("scenarios/**/*.toml")
+                                        if "sweeps" not in p.parts and not p.name.startswith("sweep_")),
                          ids=lambda p: p.name)
 def test_shipped_scenarios_pass_check(path: Path, capsys) -> None:
     assert main(["check", str(path)]) == 0

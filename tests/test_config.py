@@ -17,7 +17,10 @@ from netswarm.config import (
 )
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
-SCENARIO_FILES = sorted(SCENARIO_DIR.rglob("*.toml"))
+# Every scenario file; sweep files (scenarios/sweeps, and sweep grids under scenarios/paper) have their own
+# schema and tests.
+SCENARIO_FILES = sorted(p for p in SCENARIO_DIR.rglob("*.toml")
+                        if "sweeps" not in p.parts and not p.name.startswith("sweep_"))
 
 
 def _error_message(data: dict) -> str:

@@ -169,6 +169,7 @@ class _FixedMask:
     """A stub model that keeps a fixed mask and records what it was asked about."""
 
     name = "fixed"
+    uses_distance = True
 
     def __init__(self, mask: list[bool]) -> None:
         self.mask = np.array(mask, dtype=bool)
@@ -243,3 +244,12 @@ def test_build_loss_chain_gives_each_model_the_stream_of_its_config_index() -> N
     got = chain.keep(0, receivers, np.ones(200))
     reference = BernoulliLossModel(0.5, np.random.default_rng(101)).keep(0, receivers, np.ones(200))
     np.testing.assert_array_equal(got, reference)
+
+
+def test_uniform_stream_hands_out_exactly_the_generators_sequence_in_order() -> None:
+    from netswarm.radio.loss import UniformStream
+
+    sizes = [3, 0, 1, 4096, 7, 5000, 2]
+    stream = UniformStream(np.random.default_rng(77), block=1000)
+    got = np.concatenate([stream.take(k) for k in sizes])
+    np.testing.assert_array_equal(got, np.random.default_rng(77).random(sum(sizes)))

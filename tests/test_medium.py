@@ -141,7 +141,9 @@ def _swarm(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, float, float]:
     dims = draw(st.sampled_from([2, 3]))
     coords = st.floats(min_value=-250.0, max_value=250.0, allow_nan=False)
     pos = draw(arrays(np.float64, (n, 3), elements=coords))
-    raw_vel = draw(arrays(np.float64, (n, 3), elements=st.floats(-1.0, 1.0, allow_nan=False)))
+    # Tiny components flushed to zero: squaring them underflows and the normalised vector is inexact.
+    component = st.floats(-1.0, 1.0, allow_nan=False).map(lambda v: v if abs(v) > 1e-9 else 0.0)
+    raw_vel = draw(arrays(np.float64, (n, 3), elements=component))
     speed_frac = draw(arrays(np.float64, (n,), elements=st.floats(0.0, 1.0, allow_nan=False)))
     if dims == 2:
         pos[:, 2] = 0.0
@@ -350,3 +352,60 @@ def test_candidate_pairs_of_fewer_than_two_robots_are_empty() -> None:
     pairs = candidate_pairs(np.zeros((1, 3)), np.zeros((1, 3)), 0.0, 100.0)
     assert pairs.src.shape == (0,)
     assert pairs.indptr.tolist() == [0, 0]
+
+
+def test_kd_tree_and_all_pairs_searches_give_identical_candidate_pairs() -> None:
+    from netswarm.radio.medium import _BRUTE_FORCE_MAX_N, _candidate_pairs_all
+
+    rng = np.random.default_rng(7)
+    n = 3 * _BRUTE_FORCE_MAX_N  # large enough that candidate_pairs takes the k-d tree
+    pos = rng.uniform(-1000, 1000, (n, 3))
+    pos[:, 2] *= 0.05
+    vel = rng.uniform(-20, 20, (n, 3))
+    tree, every = candidate_pairs(pos, vel, 2.0, 321.0), _candidate_pairs_all(pos, vel, 2.0, 321.0)
+    assert tree.src.shape[0] > n  # the comparison is not vacuous
+    for name in ("indptr", "src", "dst", "a", "b", "c"):
+        np.testing.assert_array_equal(getattr(tree, name), getattr(every, name), err_msg=name)
+
+
+# ------------------------------------------------------------------------ fast path == exact path
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_swarm(), st.lists(st.booleans(), min_size=12, max_size=12), st.floats(0.0, 0.9))
+def test_property_precomputed_receivers_equal_the_per_packet_range_test(swarm, alive_bits, p) -> None:
+    """The medium reuses a per-period receiver list for senders whose candidates are all clearly in or
+    out of range; ``exact=True`` range-tests every packet. Both must deliver the same packets to the
+    same robots at the same times, report the same losses and count alike, observed or not."""
+    from netswarm.radio.medium import MediumObserver
+
+    class Seen(MediumObserver):
+        def __init__(self) -> None:
+            self.events: list[tuple] = []
+
+        def on_transmit(self, t_s, hello, receivers, distance_m, latency_s) -> None:
+            self.events.append(("tx", t_s, hello.sender, receivers.tolist(), distance_m.tolist(),
+                                np.asarray(latency_s).tolist()))
+
+        def on_loss(self, t_s, hello, receivers, reason) -> None:
+            self.events.append(("loss", t_s, hello.sender, receivers.tolist(), reason))
+
+    pos, vel, t0, _ = swarm
+    n = pos.shape[0]
+    alive = np.array(alive_bits[:n])
+    outcomes = []
+    for exact, observer in ((False, None), (True, None), (False, Seen()), (True, Seen())):
+        env = simpy.Environment(initial_time=t0)
+        rec = Recorder()
+        loss = LossChain([BernoulliLossModel(p, np.random.default_rng(5))])
+        medium = Medium(env, range_m=RANGE_M, max_speed_mps=VMAX, period_s=PERIOD_S, loss=loss,
+                        delay=UniformDelay(0.0, 0.2, np.random.default_rng(6)), deliver=rec, exact=exact)
+        medium.observer = observer
+        medium.refresh(pos, vel, alive, t0)
+        for k, tau in enumerate(np.linspace(0.0, PERIOD_S, 5)):
+            if t0 + float(tau) > env.now:
+                env.run(until=t0 + float(tau))
+            for s in range(n):
+                medium.transmit(_hello(s, seq=k, t=env.now))
+        env.run()
+        outcomes.append((rec.calls, medium.counters, observer.events if observer else None))
+    assert outcomes[0][:2] == outcomes[1][:2] == outcomes[2][:2] == outcomes[3][:2]
+    assert outcomes[2][2] == outcomes[3][2]

@@ -44,12 +44,29 @@ def test_line_ends_length_m_along_direction():
     np.testing.assert_allclose(path.destination, (0.0, 5000.0, 0.0), atol=1e-9)
 
 
-def test_circle_ends_where_it_starts():
-    path = build_path(PathConfig(kind=PathKind.CIRCLE, source=(10.0, 20.0, 0.0)))
+def test_full_circle_ends_where_it_starts():
+    path = build_path(PathConfig(kind=PathKind.CIRCLE, arc_deg=360.0, source=(10.0, 20.0, 0.0)))
     np.testing.assert_allclose(path.destination, path.source, atol=1e-6)
     # ... and really goes round: its diameter is L / pi away at the far side.
     far = np.linalg.norm(path.waypoints - path.source, axis=1).max()
     assert far == pytest.approx(10_000.0 / np.pi, rel=1e-3)
+    assert path.length_m == pytest.approx(10_000.0, rel=1e-6)
+
+
+def test_default_circle_is_the_half_circle_to_the_opposite_point():
+    path = build_path(PathConfig(kind=PathKind.CIRCLE, source=(10.0, 20.0, 0.0)))
+    diameter = 2.0 * 10_000.0 / np.pi
+    assert np.linalg.norm(path.destination - path.source) == pytest.approx(diameter, rel=1e-6)
+    assert path.length_m == pytest.approx(10_000.0, rel=1e-6)
+    # Every waypoint lies on the circle of radius L / pi.
+    centre = (path.source + path.destination) / 2.0
+    np.testing.assert_allclose(np.linalg.norm(path.waypoints - centre, axis=1), diameter / 2.0, rtol=1e-6)
+
+
+@pytest.mark.parametrize("arc_deg", [0.0, -90.0, 361.0])
+def test_circle_arc_outside_0_to_360_degrees_is_rejected(arc_deg):
+    with pytest.raises(ValueError, match="arc_deg"):
+        PathConfig(kind=PathKind.CIRCLE, arc_deg=arc_deg)
 
 
 def test_circle_leaves_source_along_direction():

@@ -37,11 +37,21 @@ BoolArray = NDArray[np.bool_]
 
 def guidance_force(position: FloatArray, target: FloatArray, cap_m: float | None = None) -> FloatArray:
     """Eq. (1): the vector from C to P_{i+1}; with ``cap_m`` its magnitude is at most ``cap_m``."""
-    f = np.asarray(target - position, dtype=float)
-    if cap_m is not None:
-        mag = np.linalg.norm(f, axis=-1, keepdims=True)
-        f = np.where(mag > cap_m, f * (cap_m / np.maximum(mag, 1e-300)), f)
-    return f
+    return _capped(np.asarray(target - position, dtype=float), cap_m)
+
+
+def _capped(f: FloatArray, cap_m: float | None) -> FloatArray:
+    """``f`` (rows) scaled down to magnitude ``cap_m`` where longer; unchanged elsewhere."""
+    if cap_m is None:
+        return f
+    if f.ndim == 1:
+        mag = float(np.sqrt(f @ f))
+        return f * (cap_m / mag) if mag > cap_m else f
+    mag = np.sqrt(np.einsum("ij,ij->i", f, f))
+    # min(1, cap/|f|) is exactly 1 where |f| <= cap, so those rows pass through unchanged.
+    with np.errstate(divide="ignore"):
+        scale = np.minimum(1.0, cap_m / mag)
+    return f * scale[:, None]
 
 
 def lane_guidance_force(position: FloatArray, start: FloatArray, target: FloatArray,
@@ -57,8 +67,7 @@ def lane_guidance_force(position: FloatArray, start: FloatArray, target: FloatAr
     u = seg / np.where(seg_len > 0.0, seg_len, 1.0)[:, None]
     to_target = np.asarray(target - position, dtype=float)
     along = np.einsum("ij,ij->i", to_target, u)[:, None] * u
-    f = along + lateral_gain * (to_target - along)
-    return guidance_force(np.zeros_like(f), f, cap_m)
+    return _capped(along + lateral_gain * (to_target - along), cap_m)
 
 
 def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m: float,
@@ -118,7 +127,7 @@ def speed_from_force(force: FloatArray, v_max_mps: float, force_scale_m: float =
 
 def velocity_from_force(force: FloatArray, v_max_mps: float, force_scale_m: float = 1.0) -> FloatArray:
     """Move along the direction of F_RS at the speed of eq. (6)."""
-    mag = np.linalg.norm(force, axis=-1)
+    mag = np.sqrt(np.einsum("ij,ij->i", force, force))
     speed = _speed(mag, v_max_mps, force_scale_m)
     scale = np.where(mag > 0.0, speed / np.where(mag > 0.0, mag, 1.0), 0.0)
     return force * scale[:, None]

@@ -138,8 +138,15 @@ class LeaderlessController:
 
     def _arrivals(self, believed: FloatArray, view: TableView, dist: FloatArray,
                   active: BoolArray) -> IntArray:
-        last = self.path.n_waypoints - 1
         moving = active & ~self.arrived
+        newly = np.flatnonzero(moving & (self._at_destination(believed)
+                                         | self._near_arrived(view, dist)))
+        self.arrived[newly] = True
+        return newly
+
+    def _at_destination(self, believed: FloatArray) -> BoolArray:
+        """Stopping rule 1, for robots that know the path: on the last leg and at (or past) T."""
+        last = self.path.n_waypoints - 1
         on_last_leg = self.next_waypoint == last
         to_t = np.linalg.norm(believed - self.path.destination, axis=1)
         radius = self.cfg.motion.arrival_radius_m
@@ -150,12 +157,13 @@ class LeaderlessController:
             seg = self.path.destination - self.path.waypoints[-2]
             off = believed - self.path.destination
             at_t |= off @ seg >= -radius * float(np.linalg.norm(seg))
-        at_t &= on_last_leg
+        return at_t & on_last_leg
+
+    def _near_arrived(self, view: TableView, dist: FloatArray) -> BoolArray:
+        """Stopping rule 2: the own table holds an arrived neighbour within ``stop_distance_m``."""
         # Arrived robots only ever stand around T, so hearing one close by means "I am there too",
         # whatever intermediate waypoint a crowd kept this robot from passing.
         near_arrived = np.zeros(self.n, dtype=bool)
         close = view.arrived & (dist <= self.stop_distance_m)
         near_arrived[view.owner[close]] = True
-        newly = np.flatnonzero(moving & (at_t | near_arrived))
-        self.arrived[newly] = True
-        return newly
+        return near_arrived

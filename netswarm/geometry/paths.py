@@ -96,11 +96,12 @@ def _dense_curve(cfg: PathConfig) -> FloatArray:
         y = cfg.amplitude_m * np.sin(2.0 * np.pi * x / wavelength)
         return src + x[:, None] * axis + y[:, None] * lat
     if cfg.kind is PathKind.CIRCLE:
-        # A full circle of circumference length_m through the source, centred to the lateral side,
-        # leaving the source along ``direction``: the swarm goes round and comes back to S.
-        r = cfg.length_m / (2.0 * np.pi)
+        # An arc of arc_deg degrees and arc length length_m through the source, centred to the lateral
+        # side, leaving the source along ``direction``; at 360 the swarm goes round and back to S.
+        sweep = np.deg2rad(cfg.arc_deg)
+        r = cfg.length_m / sweep
         centre = src + r * lat
-        phi = np.linspace(0.0, 2.0 * np.pi, _DENSE_POINTS)
+        phi = np.linspace(0.0, sweep, _DENSE_POINTS)
         return centre - r * np.cos(phi)[:, None] * lat + r * np.sin(phi)[:, None] * axis
     raise ValueError(f"path.kind: no dense curve for {cfg.kind}")
 

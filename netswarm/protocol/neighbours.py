@@ -13,7 +13,8 @@ applying each HELLO the instant it lands, at a fraction of the cost.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +41,8 @@ class TableView:
     role: IntArray
     hop_index: IntArray
     arrived: BoolArray
+    # Leader epoch behind each entry's hop index (robust hop rule); empty in hand-built views.
+    leader_seq: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def size(self) -> int:
@@ -60,20 +63,28 @@ class TableChanges:
     expired_at_s: FloatArray
 
 
+_SEQ_SPAN = 1 << 24
+"""Sequence numbers below this (194 days of 1 Hz beacons) share an int64 sort key with a table key."""
+
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0, dtype=np.float64)
 
 
 class NeighbourTables:
-    """Every robot's neighbour table, with an arrival inbox and timeout-based expiry."""
+    """Every robot's neighbour table, with an arrival inbox and timeout-based expiry.
+
+    Rows live in slots; a sorted array of active keys (``owner * N + neighbour``) and their slots is the
+    index, so lookups, insertions and expiry are vectorised and a read needs no sort.
+    """
 
     def __init__(self, n_robots: int, timeout_s: float, capacity: int | None = None) -> None:
         self.n = n_robots
         self.timeout_s = timeout_s
         cap = capacity or max(16, 8 * n_robots)
         self._cap = cap
-        self._index: dict[int, int] = {}
-        self._free: list[int] = []
+        self._keys = _EMPTY_I  # sorted keys of the active rows
+        self._slots = _EMPTY_I  # slot of each key
+        self._free = _EMPTY_I  # released slots, reused before fresh ones
         self._next = 0
         self._inbox: list[tuple[float, Hello, IntArray]] = []
         self._active = np.zeros(cap, dtype=bool)
@@ -86,10 +97,13 @@ class NeighbourTables:
         self._role = np.zeros(cap, dtype=np.int64)
         self._hop = np.full(cap, -1, dtype=np.int64)
         self._arrived = np.zeros(cap, dtype=bool)
+        self._lseq = np.full(cap, -1, dtype=np.int64)
 
-    def _grow(self) -> None:
-        """Double the slot store (rare: only when more links exist than ever before)."""
-        cap = self._cap * 2
+    def _grow(self, needed: int) -> None:
+        """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
+        cap = self._cap
+        while cap < needed:
+            cap *= 2
 
         def grown(arr: np.ndarray, fill: float) -> np.ndarray:
             out = np.full((cap, *arr.shape[1:]), fill, dtype=arr.dtype)
@@ -106,7 +120,11 @@ class NeighbourTables:
         self._role = grown(self._role, 0)
         self._hop = grown(self._hop, -1)
         self._arrived = grown(self._arrived, False)
+        self._lseq = grown(self._lseq, -1)
         self._cap = cap
+
+    def __len__(self) -> int:
+        return int(self._keys.shape[0])
 
     # ----------------------------------------------------------------------------------- receive
     def receive(self, t_s: float, hello: Hello, receivers: IntArray) -> None:
@@ -127,37 +145,47 @@ class NeighbourTables:
         if not inbox:
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
         n = self.n
-        counts = np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=len(inbox))
+        m = len(inbox)
+        counts = np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=m)
         receivers = np.concatenate([item[2] for item in inbox])
         if receivers.shape[0] == 0:
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
-        fields = np.array([item[1] for item in inbox], dtype=np.float64)  # (M, 9): Hello columns
-        item_of = np.repeat(np.arange(len(inbox)), counts)
-        sender = fields[item_of, 0].astype(np.int64)
-        seq = fields[item_of, 1].astype(np.int64)
-        keys = receivers * n + sender
+        # (M, W): one row of Hello columns per queued arrival; fromiter over the flattened tuples is
+        # about twice as fast as np.array on a list of NamedTuples.
+        width = len(Hello._fields)
+        fields = np.fromiter(chain.from_iterable(item[1] for item in inbox), dtype=np.float64,
+                             count=m * width).reshape(m, width)
+        item_of = np.repeat(np.arange(m), counts)
+        seq_item = fields[:, 1].astype(np.int64)
+        if int(seq_item.max()) >= _SEQ_SPAN:
+            raise OverflowError(f"HELLO sequence number beyond {_SEQ_SPAN - 1}")
+        keys = receivers * n + np.repeat(fields[:, 0].astype(np.int64), counts)
+        seq = np.repeat(seq_item, counts)
         # Newest seq per key; a duplicate of the same seq keeps the earlier arrival, as applying the
-        # arrivals one by one would (the second copy is not newer, so it changes nothing).
-        order = np.lexsort((-np.arange(keys.shape[0]), seq, keys))
+        # arrivals one by one would (the second copy is not newer, so it changes nothing). One stable
+        # sort on (key ascending, seq descending): the first row of each key's run is the winner.
+        order = np.argsort(keys * _SEQ_SPAN + (_SEQ_SPAN - 1 - seq), kind="stable")
         ks = keys[order]
-        last = np.flatnonzero(np.append(ks[1:] != ks[:-1], True))
-        pick = order[last]
-        ukeys = keys[pick]
-        index = self._index
-        slots = np.fromiter((index.get(k, -1) for k in ukeys.tolist()), dtype=np.int64,
-                            count=ukeys.shape[0])
-        is_new = slots < 0
-        accept = is_new.copy()
-        old = ~is_new
-        accept[old] = seq[pick[old]] > self._seq[slots[old]]
+        pick = order[np.flatnonzero(np.concatenate(([True], ks[1:] != ks[:-1])))]
+        ukeys = keys[pick]  # sorted, unique
+        at = np.searchsorted(self._keys, ukeys)
+        found = at < self._keys.shape[0]
+        found[found] = self._keys[at[found]] == ukeys[found]
+        slots = np.empty(ukeys.shape[0], dtype=np.int64)
+        slots[found] = self._slots[at[found]]
+        is_new = ~found
         added = ukeys[is_new]
-        for j in np.flatnonzero(is_new).tolist():
-            k = int(ukeys[j])
-            slots[j] = self._new_slot(k, k // n, k % n)
+        if added.shape[0]:
+            fresh = self._allocate(added)
+            slots[is_new] = fresh
+            # Both insertions keep the index sorted: ``added`` is sorted and ``at`` non-decreasing.
+            self._keys = np.insert(self._keys, at[is_new], added)
+            self._slots = np.insert(self._slots, at[is_new], fresh)
+        accept = seq[pick] > self._seq[slots]  # fresh slots hold seq -1, so they always accept
         sl = slots[accept]
         rows = pick[accept]
         f = fields[item_of[rows]]
-        t_arr = np.fromiter((item[0] for item in inbox), dtype=np.float64, count=len(inbox))
+        t_arr = np.fromiter((item[0] for item in inbox), dtype=np.float64, count=m)
         self._heard[sl] = t_arr[item_of[rows]]
         self._seq[sl] = f[:, 1].astype(np.int64)
         self._sent[sl] = f[:, 2]
@@ -165,61 +193,72 @@ class NeighbourTables:
         self._role[sl] = f[:, 6].astype(np.int64)
         self._hop[sl] = f[:, 7].astype(np.int64)
         self._arrived[sl] = f[:, 8] != 0.0
-        refreshed = int(accept.sum()) - int(added.shape[0])
-        stale = int(keys.shape[0]) - int(accept.sum())
-        return TableChanges(np.sort(added), refreshed, stale, _EMPTY_I, _EMPTY_F)
+        self._lseq[sl] = f[:, 9].astype(np.int64)
+        n_accept = int(sl.shape[0])
+        refreshed = n_accept - int(added.shape[0])
+        stale = int(keys.shape[0]) - n_accept
+        return TableChanges(added, refreshed, stale, _EMPTY_I, _EMPTY_F)
 
-    def _new_slot(self, key: int, owner: int, nbr: int) -> int:
-        if self._free:
-            slot = self._free.pop()
-        else:
-            if self._next >= self._cap:
-                self._grow()
-            slot = self._next
-            self._next += 1
-        self._index[key] = slot
-        self._active[slot] = True
-        self._owner[slot] = owner
-        self._nbr[slot] = nbr
-        self._seq[slot] = -1
-        return slot
+    def _allocate(self, keys: IntArray) -> IntArray:
+        """Slots for new rows ``keys``: released slots first (most recently released first), then fresh."""
+        k = keys.shape[0]
+        n_reuse = min(k, self._free.shape[0])
+        reuse = self._free[self._free.shape[0] - n_reuse:][::-1]
+        self._free = self._free[: self._free.shape[0] - n_reuse]
+        n_fresh = k - n_reuse
+        if self._next + n_fresh > self._cap:
+            self._grow(self._next + n_fresh)
+        slots = np.concatenate((reuse, np.arange(self._next, self._next + n_fresh, dtype=np.int64)))
+        self._next += n_fresh
+        self._active[slots] = True
+        self._owner[slots] = keys // self.n
+        self._nbr[slots] = keys % self.n
+        self._seq[slots] = -1
+        return slots
+
+    def _release(self, drop: BoolArray) -> IntArray:
+        """Remove the index entries flagged in ``drop`` (aligned with the index); return their slots."""
+        slots = self._slots[drop]
+        self._active[slots] = False
+        self._free = np.concatenate((self._free, slots))
+        keep = ~drop
+        self._keys = self._keys[keep]
+        self._slots = self._slots[keep]
+        return slots
 
     # ----------------------------------------------------------------------------------- expiry
     def expire(self, now_s: float) -> TableChanges:
         """Drop entries not refreshed within the timeout; report when each one lapsed."""
-        hi = self._next
-        act = self._active[:hi]
-        lapsed = act & (now_s - self._heard[:hi] > self.timeout_s)
-        slots = np.flatnonzero(lapsed)
-        if slots.shape[0] == 0:
+        lapsed = now_s - self._heard[self._slots] > self.timeout_s
+        if not lapsed.any():
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
-        keys = self._owner[slots] * self.n + self._nbr[slots]
+        keys = self._keys[lapsed]
+        slots = self._release(lapsed)
         at = self._heard[slots] + self.timeout_s
-        self._active[slots] = False
-        for key, slot in zip(keys.tolist(), slots.tolist(), strict=True):
-            del self._index[key]
-            self._free.append(slot)
         order = np.argsort(at, kind="stable")
         return TableChanges(_EMPTY_I, 0, 0, keys[order], at[order])
 
+    def drop_owners(self, owners: BoolArray) -> None:
+        """Clear the tables of every robot flagged in ``owners`` (rows for them, not about them)."""
+        drop = owners[self._keys // self.n]
+        if drop.any():
+            self._release(drop)
+
     def drop_owner(self, robot: int) -> None:
         """Clear a robot's whole table (it failed: its memory no longer matters)."""
-        hi = self._next
-        slots = np.flatnonzero(self._active[:hi] & (self._owner[:hi] == robot))
-        for slot in slots.tolist():
-            del self._index[int(self._owner[slot]) * self.n + int(self._nbr[slot])]
-            self._free.append(slot)
-        self._active[slots] = False
+        lo, hi = np.searchsorted(self._keys, [robot * self.n, (robot + 1) * self.n])
+        if hi > lo:
+            drop = np.zeros(self._keys.shape[0], dtype=bool)
+            drop[lo:hi] = True
+            self._release(drop)
 
     # ----------------------------------------------------------------------------------- read
     def view(self) -> TableView:
         """Active entries, sorted by (owner, neighbour) so results never depend on slot reuse."""
-        hi = self._next
-        slots = np.flatnonzero(self._active[:hi])
-        keys = self._owner[slots] * self.n + self._nbr[slots]
-        slots = slots[np.argsort(keys, kind="stable")]
+        slots = self._slots
         return TableView(
             owner=self._owner[slots], neighbour=self._nbr[slots], position=self._pos[slots],
             heard_at_s=self._heard[slots], sent_at_s=self._sent[slots], seq=self._seq[slots],
             role=self._role[slots], hop_index=self._hop[slots], arrived=self._arrived[slots],
+            leader_seq=self._lseq[slots],
         )

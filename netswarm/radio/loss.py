@@ -8,7 +8,7 @@ other robots — the medium hands them the already range-limited candidates.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -22,6 +22,8 @@ __all__ = [
     "GilbertElliottLossModel",
     "LossChain",
     "LossModel",
+    "UniformStream",
+    "WindowedLossModel",
     "build_loss_chain",
 ]
 
@@ -30,8 +32,32 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 
+class UniformStream:
+    """Uniform [0, 1) draws from ``rng``, generated in blocks and handed out in order.
+
+    ``take(3); take(2)`` returns exactly what ``rng.random(5)`` would (each double consumes one 64-bit
+    output of the bit generator), so buffering changes no result — it only replaces one generator call
+    per broadcast with one per few thousand receptions.
+    """
+
+    def __init__(self, rng: np.random.Generator, block: int = 4096) -> None:
+        self._rng = rng
+        self._block = block
+        self._buf = np.zeros(0)
+        self._i = 0
+
+    def take(self, k: int) -> FloatArray:
+        i = self._i
+        if i + k > self._buf.shape[0]:
+            self._buf = np.concatenate((self._buf[i:], self._rng.random(max(self._block, k))))
+            i = 0
+        self._i = i + k
+        return self._buf[i : i + k]
+
+
 class LossModel(Protocol):
     name: str
+    uses_distance: bool  # False lets the medium skip computing distances for this chain
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
         """True where the reception survives this model."""
@@ -42,33 +68,35 @@ class BernoulliLossModel:
     """Independent loss with a fixed probability per reception."""
 
     name = "bernoulli"
+    uses_distance = False
 
     def __init__(self, p: float, rng: np.random.Generator) -> None:
         self.p = p
-        self._rng = rng
+        self._u = UniformStream(rng)
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
-        return np.asarray(self._rng.random(receivers.shape[0]) >= self.p, dtype=bool)
+        return self._u.take(receivers.shape[0]) >= self.p
 
 
 class DistanceLossModel:
     """Reception probability falling toward the range limit: p_loss = loss_at_range * (d/Rc)^exponent."""
 
     name = "distance"
+    uses_distance = True
 
     def __init__(self, exponent: float, loss_at_range: float, range_m: float,
                  rng: np.random.Generator) -> None:
         self.exponent = exponent
         self.loss_at_range = loss_at_range
         self.range_m = range_m
-        self._rng = rng
+        self._u = UniformStream(rng)
 
     def loss_probability(self, distance_m: FloatArray) -> FloatArray:
         ratio = np.clip(distance_m / self.range_m, 0.0, 1.0)
         return np.asarray(self.loss_at_range * ratio**self.exponent, dtype=float)
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
-        return self._rng.random(receivers.shape[0]) >= self.loss_probability(distance_m)
+        return self._u.take(receivers.shape[0]) >= self.loss_probability(distance_m)
 
 
 class GilbertElliottLossModel:
@@ -80,11 +108,12 @@ class GilbertElliottLossModel:
     """
 
     name = "gilbert_elliott"
+    uses_distance = False
 
     def __init__(self, cfg: GilbertElliottLoss, n_robots: int, rng: np.random.Generator) -> None:
         self.cfg = cfg
         self._n = n_robots
-        self._rng = rng
+        self._u = UniformStream(rng)
         self._bad: dict[int, bool] = {}
         denom = cfg.p_good_to_bad + cfg.p_bad_to_good
         self.stationary_bad = cfg.p_good_to_bad / denom if denom > 0 else 0.0
@@ -97,8 +126,8 @@ class GilbertElliottLossModel:
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
         cfg = self.cfg
         k = receivers.shape[0]
-        u_state: FloatArray = np.asarray(self._rng.random(k))
-        u_loss: FloatArray = np.asarray(self._rng.random(k))
+        u_state = self._u.take(k).tolist()
+        u_loss = self._u.take(k).tolist()
         out = np.empty(k, dtype=bool)
         base = sender * self._n
         states = self._bad
@@ -116,11 +145,34 @@ class GilbertElliottLossModel:
         return out
 
 
+class WindowedLossModel:
+    """Loss bursts in time: in each window [start_s, end_s) of the travel clock, every reception is lost
+    with that window's probability; outside the windows nothing is lost (issue #6's fault injection)."""
+
+    name = "windowed"
+    uses_distance = False
+
+    def __init__(self, windows: Sequence[tuple[float, float, float]], clock: Callable[[], float],
+                 rng: np.random.Generator) -> None:
+        self.windows = tuple(windows)  # (start_s, end_s, p)
+        self._clock = clock
+        self._u = UniformStream(rng)
+
+    def loss_probability(self, t_s: float) -> float:
+        """The burst probability at travel-clock time ``t_s`` (the largest of overlapping windows)."""
+        return max((p for start, end, p in self.windows if start <= t_s < end), default=0.0)
+
+    def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        # Draw for every reception, in a burst or not, so the stream never depends on the clock.
+        return self._u.take(receivers.shape[0]) >= self.loss_probability(self._clock())
+
+
 class LossChain:
     """Applies models in order; a reception survives only if every model keeps it."""
 
     def __init__(self, models: Sequence[LossModel]) -> None:
         self.models = tuple(models)
+        self.uses_distance = any(m.uses_distance for m in self.models)
 
     def __bool__(self) -> bool:
         return bool(self.models)

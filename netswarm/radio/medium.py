@@ -8,7 +8,8 @@ The medium is the only part of the radio that sees ground truth. For each HELLO 
    relative position and velocity. Once per control step the medium rebuilds a k-d tree and lists every
    pair that could come within range during the period (Rc plus twice the largest possible displacement);
    a broadcast then only evaluates its sender's short candidate list — no all-pairs scan per packet.
-2. **receiver state** — a failed robot hears nothing;
+2. **receiver state** — a failed robot hears nothing, nor does one inside a jammed region
+   (``radio.jamming``, fault injection);
 3. **loss** — the loss chain (``radio.loss``);
 4. **latency** — the delay model (``radio.latency``). Every reception becomes a scheduled SimPy event at
    its own arrival time; receptions of one broadcast that share an arrival time share one event.
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import simpy
@@ -27,6 +29,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from netswarm.radio.delay import DelayModel
+from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain
 from netswarm.radio.packets import Hello
 
@@ -48,6 +51,7 @@ class ChannelCounters:
     delivered: int = 0
     lost_channel: int = 0
     lost_receiver_failed: int = 0
+    lost_jammed: int = 0
     near_out_of_range: int = 0
     latency_sum_s: float = 0.0
     latency_max_s: float = 0.0
@@ -90,14 +94,48 @@ def candidate_pairs(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: flo
         empty_i = np.zeros(0, dtype=np.int64)
         empty_f = np.zeros(0)
         return PairSet(t0_s, np.zeros(n + 1, dtype=np.int64), empty_i, empty_i, empty_f, empty_f, empty_f)
+    if n <= _BRUTE_FORCE_MAX_N:
+        return _candidate_pairs_all(pos, vel, t0_s, radius_m)
     und = cKDTree(pos).query_pairs(radius_m, output_type="ndarray").astype(np.int64)
-    src = np.concatenate((und[:, 0], und[:, 1]))
-    dst = np.concatenate((und[:, 1], und[:, 0]))
-    order = np.lexsort((dst, src))  # deterministic: by sender, then receiver id
-    src, dst = src[order], dst[order]
-    dp = pos[dst] - pos[src]
-    dv = vel[dst] - vel[src]
+    i, j = und[:, 0], und[:, 1]
+    # a, b, c are symmetric in the pair (both differences flip sign), so compute them once per
+    # unordered pair; np.take is several times faster than fancy indexing for row gathers.
+    dp = np.take(pos, j, axis=0) - np.take(pos, i, axis=0)
+    dv = np.take(vel, j, axis=0) - np.take(vel, i, axis=0)
+    a_u = np.einsum("ij,ij->i", dp, dp)
+    b_u = np.einsum("ij,ij->i", dp, dv)
+    c_u = np.einsum("ij,ij->i", dv, dv)
+    src = np.concatenate((i, j))
+    dst = np.concatenate((j, i))
+    order = np.argsort(src * n + dst)  # deterministic: by sender, then receiver id (keys are unique)
+    src, dst = np.take(src, order), np.take(dst, order)
+    a = np.take(np.concatenate((a_u, a_u)), order)
+    b = np.take(np.concatenate((b_u, b_u)), order)
+    c = np.take(np.concatenate((c_u, c_u)), order)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+    return PairSet(t0_s, indptr, src, dst, a, b, c)
+
+
+_BRUTE_FORCE_MAX_N = 64
+"""Up to this many robots, testing all N(N-1) directed pairs beats building a k-d tree (measured)."""
+
+
+@lru_cache(maxsize=8)
+def _all_directed_pairs(n: int) -> tuple[IntArray, IntArray]:
+    src, dst = np.nonzero(~np.eye(n, dtype=bool))  # row-major: sorted by sender, then receiver
+    return src.astype(np.int64), dst.astype(np.int64)
+
+
+def _candidate_pairs_all(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float) -> PairSet:
+    """:func:`candidate_pairs` by testing every directed pair; same pairs, same coefficients."""
+    n = pos.shape[0]
+    src, dst = _all_directed_pairs(n)
+    dp = np.take(pos, dst, axis=0) - np.take(pos, src, axis=0)
     a = np.einsum("ij,ij->i", dp, dp)
+    keep = np.flatnonzero(a <= radius_m * radius_m)
+    src, dst, dp, a = np.take(src, keep), np.take(dst, keep), np.take(dp, keep, axis=0), np.take(a, keep)
+    dv = np.take(vel, dst, axis=0) - np.take(vel, src, axis=0)
     b = np.einsum("ij,ij->i", dp, dv)
     c = np.einsum("ij,ij->i", dv, dv)
     indptr = np.zeros(n + 1, dtype=np.int64)
@@ -109,40 +147,131 @@ class Medium:
     """Range, receiver state, loss and latency for every broadcast; counts what happens."""
 
     def __init__(self, env: simpy.Environment, *, range_m: float, max_speed_mps: float,
-                 period_s: float, loss: LossChain, delay: DelayModel, deliver: DeliverFn) -> None:
+                 period_s: float, loss: LossChain, delay: DelayModel, deliver: DeliverFn,
+                 jam: JammedRegions | None = None, exact: bool = False) -> None:
         self.env = env
+        self.jam = jam if jam else None
+        # exact=True range-tests every packet individually (the reference the fast path must equal).
+        self.exact = exact
         self.range_m = range_m
         self._range2 = range_m * range_m
         # Two robots can close at most 2*Vmax*period within one control period.
         self.margin_m = 2.0 * max_speed_mps * period_s * 1.01 + 1.0
+        self.period_s = period_s
         self.loss = loss
+        self._has_loss = bool(loss)
         self.delay = delay
+        d = delay.delays(1) if delay.constant else None
+        self._const_delay_s = d if isinstance(d, float) else None
         self._deliver = deliver
         self.counters = ChannelCounters()
         self.pairs: PairSet | None = None
-        self._lists: tuple[list[int], list[int], list[float], list[float], list[float], list[bool]] = (
-            [], [], [], [], [], [])
+        self._lists: tuple[list[int], list[int], list[float], list[float], list[float], list[bool]] | None
+        self._lists = None
+        self._alive = np.zeros(0, dtype=bool)
         self.observer: MediumObserver | None = None
+        self._simple: list[bool] = []
+        self._never: list[int] = []
+        self._nptr: list[int] = []
+        self._ndst = _EMPTY_I
+        self._kptr: list[int] = []
+        self._kdst, self._ka, self._kb2, self._kc = _EMPTY_I, _EMPTY_F, _EMPTY_F, _EMPTY_F
+        self._pos0, self._vel0 = np.zeros((0, 3)), np.zeros((0, 3))
 
     def refresh(self, pos: FloatArray, vel: FloatArray, alive: BoolArray, t0_s: float) -> PairSet:
         """Rebuild the spatial index for the period starting at ``t0_s`` (called by the integrator)."""
         pairs = candidate_pairs(pos, vel, t0_s, self.range_m + self.margin_m)
         self.pairs = pairs
-        # Per-broadcast work touches ~6 candidates: plain Python lists beat numpy's per-call overhead.
-        self._lists = (pairs.indptr.tolist(), pairs.dst.tolist(), pairs.a.tolist(),
-                       (2.0 * pairs.b).tolist(), pairs.c.tolist(), alive.tolist())
+        self._alive = alive.copy()
+        self._lists = None  # built on the first exact-path broadcast of the period
+        if self.jam is not None or self.exact:
+            # Jamming depends on where each receiver is at send time: always take the exact path.
+            self._pos0, self._vel0 = pos.copy(), vel.copy()
+            self._simple = [False] * alive.shape[0]
+        else:
+            self._classify(pairs, alive)
         return pairs
+
+    def mark_failed(self, robot: int) -> None:
+        """``robot`` failed mid-period: from now on it hears nothing (senders re-test their receivers)."""
+        self._alive[robot] = False
+        if self._lists is not None:
+            self._lists[5][robot] = False
+        pairs = self.pairs
+        if pairs is not None and self._simple:
+            for s in pairs.src[pairs.dst == robot].tolist():
+                self._simple[s] = False
+
+    def _classify(self, pairs: PairSet, alive: BoolArray) -> None:
+        """Precompute, for the whole period, which senders' receptions need no per-packet range test.
+
+        The squared distance of a pair is convex in tau, so a pair within range at both ends of the
+        period is within range throughout, and one beyond range at both ends whose minimum is not inside
+        the period never is. A sender whose every candidate is one or the other (and whose in-range
+        receivers are all alive) has the same receivers whenever it broadcasts this period. A relative
+        margin of 1e-12 keeps borderline pairs, where rounding could decide, on the exact path.
+        """
+        n = pairs.indptr.shape[0] - 1
+        p = self.period_s
+        a, b, c = pairs.a, pairs.b, pairs.c
+        inner, outer = self._range2 * (1.0 - 1e-12), self._range2 * (1.0 + 1e-12)
+        end = a + p * (2.0 * b + p * c)
+        always = (a <= inner) & (end <= inner)
+        # Beyond range at both ends and the minimum not inside the period: separating from the start
+        # (b >= 0) or still closing at its end (b + p c <= 0). Anything else takes the exact path.
+        never = (a > outer) & (end > outer) & ((b >= 0.0) | (b + p * c <= 0.0))
+        settled = (always & alive[pairs.dst]) | never
+        self._simple = (np.bincount(pairs.src[~settled], minlength=n) == 0).tolist()
+        never_count = np.bincount(pairs.src[never], minlength=n)
+        self._never = never_count.tolist()
+        self._nptr = np.concatenate(([0], np.cumsum(never_count))).tolist()
+        self._ndst = pairs.dst[never]  # sorted by sender, then receiver: each sender's misses in a row
+        kptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(pairs.src[always], minlength=n), out=kptr[1:])
+        self._kptr = kptr.tolist()
+        self._kdst = pairs.dst[always]
+        self._ka, self._kb2, self._kc = a[always], 2.0 * b[always], c[always]
 
     def transmit(self, hello: Hello) -> None:
         """Broadcast ``hello`` now: decide its receivers and schedule their arrivals."""
         pairs = self.pairs
         assert pairs is not None, "Medium.refresh must run before transmit"
-        indptr, dst, a, b2, c, alive = self._lists
-        now = self.env.now
         ctr = self.counters
         ctr.sent += 1
         s = hello.sender
-        tau = now - pairs.t0_s
+        tau = self.env.now - pairs.t0_s
+        if self._simple[s]:
+            # Fast path: this period's receivers of s are known without a range test.
+            obs = self.observer
+            ctr.near_out_of_range += self._never[s]
+            if obs is not None and self._never[s]:
+                k0 = self._nptr[s]
+                obs.on_loss(self.env.now, hello, self._ndst[k0:k0 + self._never[s]],
+                            LossReason.OUT_OF_RANGE)
+            j0, j1 = self._kptr[s], self._kptr[s + 1]
+            if j0 == j1 and obs is None:
+                return
+            ctr.in_range += j1 - j0
+            distance = _EMPTY_F
+            if obs is not None or self.loss.uses_distance:
+                d2 = self._ka[j0:j1] + tau * (self._kb2[j0:j1] + tau * self._kc[j0:j1])
+                distance = np.sqrt(np.maximum(d2, 0.0))
+            self._lose_and_deliver(hello, self._kdst[j0:j1], distance)
+            return
+        self._transmit_exact(hello, tau)
+
+    def _transmit_exact(self, hello: Hello, tau: float) -> None:
+        """The per-packet path: range-test every candidate at send time, report every loss."""
+        if self._lists is None:
+            # Per-broadcast work touches ~6 candidates: plain Python lists beat numpy's per-call cost.
+            p = self.pairs
+            assert p is not None
+            self._lists = (p.indptr.tolist(), p.dst.tolist(), p.a.tolist(), (2.0 * p.b).tolist(),
+                           p.c.tolist(), self._alive.tolist())
+        indptr, dst, a, b2, c, alive = self._lists
+        now = self.env.now
+        ctr = self.counters
+        s = hello.sender
         r2 = self._range2
         obs = self.observer
         recv: list[int] = []
@@ -166,27 +295,42 @@ class Medium:
                 obs.on_loss(now, hello, np.array(missed, dtype=np.int64), LossReason.OUT_OF_RANGE)
             if failed:
                 obs.on_loss(now, hello, np.array(failed, dtype=np.int64), LossReason.RECEIVER_FAILED)
-        if not recv:
-            if obs is not None:
-                obs.on_transmit(now, hello, _EMPTY_I, _EMPTY_F, _EMPTY_F)
-            return
         receivers = np.array(recv, dtype=np.int64)
         distance = np.sqrt(np.maximum(np.array(d2s), 0.0))
-        if self.loss:
-            keep = self.loss.keep(s, receivers, distance)
+        if self.jam is not None and receivers.shape[0]:
+            jammed = self.jam.jammed(self._pos0[receivers] + self._vel0[receivers] * tau)
+            if jammed.any():
+                ctr.lost_jammed += int(jammed.sum())
+                if obs is not None:
+                    obs.on_loss(now, hello, receivers[jammed], LossReason.JAMMED)
+                receivers, distance = receivers[~jammed], distance[~jammed]
+        self._lose_and_deliver(hello, receivers, distance)
+
+    def _lose_and_deliver(self, hello: Hello, receivers: IntArray, distance: FloatArray) -> None:
+        """Apply the loss chain to in-range, live ``receivers``; schedule the survivors' arrivals.
+
+        ``distance`` may be empty when neither the loss chain nor an observer needs it.
+        """
+        now = self.env.now
+        ctr = self.counters
+        obs = self.observer
+        if receivers.shape[0] and self._has_loss:
+            keep = self.loss.keep(hello.sender, receivers, distance)
             n_keep = int(np.count_nonzero(keep))
             if n_keep < receivers.shape[0]:
                 ctr.lost_channel += receivers.shape[0] - n_keep
                 if obs is not None:
                     obs.on_loss(now, hello, receivers[~keep], LossReason.CHANNEL)
-                receivers, distance = receivers[keep], distance[keep]
+                receivers = receivers[keep]
+                if distance.shape[0]:
+                    distance = distance[keep]
         n = receivers.shape[0]
         if n == 0:
             if obs is not None:
                 obs.on_transmit(now, hello, _EMPTY_I, _EMPTY_F, _EMPTY_F)
             return
         ctr.delivered += n
-        delays = self.delay.delays(n)
+        delays = self._const_delay_s if self._const_delay_s is not None else self.delay.delays(n)
         if isinstance(delays, float):
             ctr.latency_sum_s += delays * n
             if delays > ctr.latency_max_s:
@@ -216,6 +360,7 @@ class LossReason:
     OUT_OF_RANGE = "out_of_range"
     RECEIVER_FAILED = "receiver_failed"
     CHANNEL = "channel"
+    JAMMED = "jammed"
 
 
 class MediumObserver:

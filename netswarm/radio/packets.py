@@ -2,7 +2,8 @@
 
 The HELLO of Tables II-III carries the sender's id and its position *as it believes it* (GPS errors
 included); the hierarchical index of Table III and the temporary-leader claim of Table IV ride in the same
-packet. A ``NamedTuple`` is immutable and cheap to build, which matters at a million packets a run.
+packet, with the leader epoch that the robust hop-index rule uses to tell fresh information from stale.
+A ``NamedTuple`` is immutable and cheap to build, which matters at a million packets a run.
 """
 
 from __future__ import annotations
@@ -33,3 +34,6 @@ class Hello(NamedTuple):
     role: int = Role.LEADERLESS
     hop_index: int = NO_HOP
     arrived: bool = False
+    # The leader's epoch this robot's hop index derives from (protocol.hierarchy, robust rule); -1 when
+    # none. Kept last so the table's column layout for the fields above never changes.
+    leader_seq: int = -1

@@ -47,6 +47,8 @@ class StepSnapshot:
     table: TableView
     true_src: IntArray
     true_dst: IntArray
+    # Distance each robot has travelled since the travel clock started (None from older callers).
+    odometer_m: FloatArray | None = None
 
 
 class Recorder(Protocol):

@@ -17,6 +17,9 @@ BoolArray = NDArray[np.bool_]
 
 
 class WorldState:
+    """True state of all robots. Change ``vel`` with :meth:`set_velocity` and ``pos``/``gps_offset``
+    through methods (or call :meth:`invalidate`): per-HELLO reads use a row cache of them."""
+
     def __init__(self, positions: FloatArray) -> None:
         n = positions.shape[0]
         self.n = n
@@ -26,6 +29,7 @@ class WorldState:
         self.alive = np.ones(n, dtype=bool)
         self.gps_offset = np.zeros((n, 3))
         self.odometer_m = np.zeros(n)
+        self._rows: list[list[float]] | None = None
 
     def position_at(self, t_s: float) -> FloatArray:
         return self.pos + self.vel * (t_s - self.t0_s)
@@ -37,16 +41,41 @@ class WorldState:
             step = self.vel * dt
             self.pos += step
             self.odometer_m += np.sqrt(np.einsum("ij,ij->i", step, step))
+            self._rows = None
         self.t0_s = t_s
+
+    def stop(self, robot: int, t_s: float) -> None:
+        """Halt ``robot`` where it is at ``t_s`` (inside the current period), for good.
+
+        Its held segment is cut at ``t_s``: the position becomes the one reached then, and the distance
+        covered so far this period goes to the odometer now, since :meth:`advance` will see zero speed.
+        """
+        step = self.vel[robot] * (t_s - self.t0_s)
+        self.pos[robot] += step
+        self.odometer_m[robot] += float(np.sqrt(step @ step))
+        self.vel[robot] = 0.0
+        self._rows = None
+
+    def set_velocity(self, vel: FloatArray) -> None:
+        """Hold ``vel`` from now until the next :meth:`advance`."""
+        self.vel = vel
+        self._rows = None
+
+    def invalidate(self) -> None:
+        """Call after changing ``pos``, ``vel`` or ``gps_offset`` in place."""
+        self._rows = None
 
     def believed_positions(self) -> FloatArray:
         """Where each robot thinks it is: the truth plus its current GPS error."""
         return self.pos + self.gps_offset
 
     def believed_position_at(self, robot: int, t_s: float) -> tuple[float, float, float]:
-        # Scalar maths on Python floats: this runs once per HELLO, where numpy's per-call cost dominates.
+        """Robot's believed position at ``t_s`` within the current period (used once per HELLO)."""
+        rows = self._rows
+        if rows is None:
+            # One conversion per period; then each HELLO is scalar maths on Python floats, where
+            # numpy's per-call cost would dominate.
+            rows = self._rows = np.hstack((self.pos + self.gps_offset, self.vel)).tolist()
         dt = t_s - self.t0_s
-        px, py, pz = self.pos[robot].tolist()
-        vx, vy, vz = self.vel[robot].tolist()
-        ex, ey, ez = self.gps_offset[robot].tolist()
-        return px + vx * dt + ex, py + vy * dt + ey, pz + vz * dt + ez
+        px, py, pz, vx, vy, vz = rows[robot]
+        return px + vx * dt, py + vy * dt, pz + vz * dt

@@ -1,0 +1,254 @@
+"""``netswarm sweep``: run a sweep file with a progress bar, or export a store as CSV.
+
+``netswarm sweep SWEEP.toml [--store PATH] [--scheduler tcp://HOST:PORT] [--workers N] [--quiet]`` expands
+the sweep (every point validated first: a bad file or value exits with status 2 and runs nothing), skips
+the runs the store (default ``out/<name>.sqlite``) holds as finished, runs the rest on Dask with a progress
+bar (runs done / total, failures, time left) and prints a summary. A failed or died run does not stop the
+sweep or change the exit status; the next invocation retries it. Ctrl-C (or SIGTERM) cancels the
+outstanding runs and exits with 130; every finished row stays.
+
+``netswarm sweep [SWEEP.toml] --export FILE.csv [--store PATH]`` runs nothing: it writes the store (that
+sweep's rows, or every row without a sweep file) as a flat CSV, one line per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import sqlite3
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+from netswarm.config import ScenarioError
+from netswarm.experiments.store import Store, StoreError, export_csv
+from netswarm.experiments.sweep import (
+    RunSpec,
+    SweepReport,
+    connect,
+    execute,
+    expand,
+    load_sweep,
+    runs_per_minute,
+)
+
+__all__ = ["add_arguments", "sweep_command"]
+
+EXIT_WRITE_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+# Per-point means in the summary: (metric, column heading, format).
+_SUMMARY_METRICS = [
+    ("travel_time_s", "T s", "{:.0f}"),
+    ("travel_efficiency", "E_ff", "{:.3f}"),
+    ("travel_variance_index", "L_var", "{:.4f}"),
+    ("topology_stability", "S_ta", "{:.3f}"),
+    ("connected_fraction", "conn", "{:.3f}"),
+    ("packet_delivery_ratio", "PDR", "{:.3f}"),
+]
+_MAX_POINT_ROWS = 40
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``sweep`` subcommand's arguments."""
+    p.add_argument("sweep", type=Path, nargs="?", help="sweep file (TOML)")
+    p.add_argument("--store", type=Path, default=None, help="results store (default: out/<name>.sqlite)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="use the Dask cluster at ADDR (tcp://HOST:PORT) instead of a local one")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--export", type=Path, default=None, metavar="CSV",
+                   help="write the store as CSV (one line per run) and run nothing")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    try:
+        if args.export is not None:
+            return _export(args)
+        return _run(args)
+    except StoreError as err:
+        print(f"netswarm: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except sqlite3.Error as err:  # e.g. a full disk: the rows committed so far stay
+        print(f"netswarm: error: cannot write the store ({err})", file=sys.stderr)
+        return EXIT_WRITE_FAILED
+
+
+def _export(args: argparse.Namespace) -> int:
+    name = None
+    store_path = args.store
+    if args.sweep is not None:
+        name = load_sweep(args.sweep).name
+        store_path = store_path or Path("out") / f"{name}.sqlite"
+    if store_path is None:
+        raise ScenarioError("--store: give the store to export (or the sweep file)")
+    n = export_csv(store_path, args.export, sweep=name)
+    if not args.quiet:
+        print(f"{n} runs written to {args.export}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.sweep is None:
+        raise ScenarioError("sweep: a sweep file is required (or --export CSV --store PATH)")
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError("--workers: must be >= 1")
+    if args.workers is not None and args.scheduler is not None:
+        raise ScenarioError("--workers: only for the local cluster, not with --scheduler")
+    sweep = load_sweep(args.sweep)
+    specs = expand(sweep)  # validates every point before the store or the cluster is touched
+    store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
+    keys = {s.key for s in specs}
+    already = 0
+    if store_path.is_file():
+        with Store(store_path) as peek:
+            already = len(peek.finished_keys() & keys)
+    t0 = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        client = None
+        if already < len(specs):
+            if not args.quiet:
+                where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
+                print(f"{sweep.name}: {len(specs) - already} of {len(specs)} runs to do, on {where}",
+                      file=sys.stderr)
+            # Connect (or start the local cluster) before creating the store: a bad --scheduler
+            # writes nothing.
+            client = stack.enter_context(connect(args.scheduler, args.workers))
+        store = stack.enter_context(Store(store_path))
+        store.put_sweep(sweep.name, {"file": str(args.sweep), "base": sweep.base.model_dump(mode="json"),
+                                     "grid": sweep.grid, "points": list(sweep.points),
+                                     "seeds": list(sweep.seeds)}, len(specs), str(args.sweep))
+        progress = _Progress(sweep.name, len(specs), already, not args.quiet and sys.stderr.isatty())
+        try:
+            with progress:
+                report = execute(specs, store, client=client, on_result=progress.advance)
+        except KeyboardInterrupt:
+            print(f"netswarm: interrupted after {progress.done_now} runs; every finished run is kept in "
+                  f"{store_path} (run the sweep again to continue)", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        if not args.quiet:
+            _summary(report, specs, store, store_path, time.perf_counter() - t0)
+    return 0
+
+
+class _Progress:
+    """A rich progress bar on stderr (when it is a terminal) fed by :func:`execute`'s result hook."""
+
+    def __init__(self, name: str, total: int, already: int, show: bool) -> None:
+        self.done_now = 0
+        self.failures = 0
+        self._bar: Any = None
+        if show:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("runs  [red]{task.fields[failures]} failed"),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                 transient=False)
+            self._task = self._bar.add_task(name, total=total, completed=already, failures=0)
+
+    def advance(self, spec: RunSpec, status: str, result: dict[str, Any] | None) -> None:
+        self.done_now += 1
+        if status != "finished":
+            self.failures += 1
+        if self._bar is not None:
+            self._bar.update(self._task, advance=1, failures=self.failures)
+
+    def __enter__(self) -> _Progress:
+        if self._bar is not None:
+            self._bar.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
+def _short(value: Any) -> str:
+    """A compact spelling of an override for the summary: ``[bernoulli(p=0.1)]``, ``uniform(0.0,0.2)``."""
+    if isinstance(value, list):
+        return "[" + ",".join(_short(v) for v in value) + "]"
+    if isinstance(value, dict):
+        rest = {k: v for k, v in value.items() if k != "kind"}
+        inner = ",".join(f"{k}={_short(v)}" for k, v in rest.items())
+        return f"{value['kind']}({inner})" if "kind" in value else "{" + inner + "}"
+    return str(value)
+
+
+def _fmt(value: float, fmt: str) -> str:
+    return "n/a" if math.isnan(value) else fmt.format(value)
+
+
+def _summary(report: SweepReport, specs: list[RunSpec], store: Store, path: Path,
+             wall_s: float) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    console = Console()
+    keys = {s.key for s in specs}
+    statuses = {k: v for k, v in store.statuses(specs[0].sweep if specs else None).items() if k in keys}
+    counts = {st: sum(1 for v in statuses.values() if v == st) for st in ("finished", "failed", "died")}
+    ran = report.finished + report.failed + report.died
+    t = Table(title=f"sweep {specs[0].sweep if specs else ''}", title_justify="left")
+    t.add_column("runs")
+    t.add_column("count", justify="right")
+    t.add_row("in the sweep", str(len(specs)))
+    t.add_row("finished before (skipped)", str(report.skipped))
+    t.add_row("ran now", str(ran))
+    t.add_row("finished (in the store)", str(counts["finished"]))
+    t.add_row("failed (raised)", str(counts["failed"]))
+    t.add_row("died (worker lost)", str(counts["died"]))
+    t.add_row("missing", str(len(specs) - sum(counts.values())))
+    if ran:
+        workers = f" on {report.workers} workers" if report.workers else ""
+        t.add_row(f"throughput{workers}", f"{runs_per_minute(ran, wall_s):.1f}/min")
+    console.print(t)
+
+    rows = store.rows(sweep=specs[0].sweep if specs else None, status="finished", keys=keys)
+    by_point: dict[int, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        by_point[r["point_index"]].append(r)
+    points = sorted({(s.point_index, s.point_id): s for s in specs}.items())
+    pt = Table(title="per point (means over finished seeds)", title_justify="left")
+    pt.add_column("#", justify="right")
+    # One column per overridden key, headed by its last part (``radio.loss`` -> ``loss``).
+    params = list(dict.fromkeys(k for s in specs for k in s.overrides))
+    for k in params:
+        pt.add_column(k.rsplit(".", 1)[-1], overflow="fold")
+    pt.add_column("runs", justify="right")
+    for _, head, _ in _SUMMARY_METRICS:
+        pt.add_column(head, justify="right")
+    per_point = len(specs) // max(1, len(points))
+    for (index, _), spec in points[:_MAX_POINT_ROWS]:
+        got = by_point.get(index, [])
+        means = []
+        for name, _, fmt in _SUMMARY_METRICS:
+            vals = [float(r[name]) for r in got if r[name] is not None and not math.isnan(float(r[name]))]
+            means.append(_fmt(sum(vals) / len(vals) if vals else math.nan, fmt))
+        cells = [escape(_short(spec.overrides[k])) if k in spec.overrides else "" for k in params]
+        pt.add_row(str(index), *cells, f"{len(got)}/{per_point}", *means)
+    console.print(pt)
+    if len(points) > _MAX_POINT_ROWS:
+        console.print(f"... and {len(points) - _MAX_POINT_ROWS} more points")
+    failed = [(k, v) for k, v in statuses.items() if v != "finished"]
+    if failed:
+        errs = {r["run_key"]: r for r in store.rows(sweep=specs[0].sweep, status=None, keys=dict(failed))}
+        for key, _ in failed[:5]:
+            r = errs[key]
+            console.print(f"[red]{r['status']}[/red] point {r['point_index']} seed {r['seed']}: "
+                          f"{escape(r['error'])}")
+    console.print(f"results in {escape(str(path))}")

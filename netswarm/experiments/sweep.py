@@ -1,0 +1,527 @@
+"""Sweeps: a base scenario, a set of parameter overrides, and seeds — expanded into runs, run on Dask.
+
+A *sweep file* (TOML) names a base scenario (``base = "../paper/fig8_line_n10.toml"``, relative to the sweep
+file, or an inline ``[scenario]`` table), a ``[grid]`` of dotted keys each mapped to a list of values (their
+cartesian product), and/or ``[[points]]``, a list of explicit override tables, plus ``seeds`` (a count k,
+meaning seeds 1..k, or an explicit list)::
+
+    name = "loss"
+    base = "../examples/small.toml"
+    seeds = 10
+    [grid]
+    "radio.loss" = [[], [{ kind = "bernoulli", p = 0.1 }], [{ kind = "bernoulli", p = 0.3 }]]
+    swarm.n_robots = [5, 10]
+
+When both are given, every explicit point is combined with every grid combination (a key may not be in
+both). Each combination is one *point*; each (point, seed) is one *run*.
+
+The layers, in the style of Mesa's ``batch_run``:
+
+* :func:`load_sweep` / :func:`parse_sweep` validate the file (one-line :class:`ScenarioError`, like
+  scenarios) into a :class:`Sweep`;
+* :func:`expand` is pure and deterministic: it builds and validates every point's scenario (so a bad grid
+  value is reported before anything runs) and returns one :class:`RunSpec` per run, each with a *run key*
+  — a hash of the base scenario, the point's overrides and the seed, independent of the point's position
+  in the grid — which is the run's identity in the results store;
+* :func:`run_one` runs a single (scenario, seed) and returns a flat record; it is a top-level function of
+  plain data so a Dask worker on any machine can import and call it;
+* :func:`execute` submits the runs the store does not have as finished to a dask.distributed cluster (a
+  local one by default), writes each result to the store as it arrives (only this process writes), records
+  a run that raised as ``failed`` and one whose worker died as ``died`` — both retried by the next
+  invocation — and keeps every finished row when interrupted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import itertools
+import json
+import logging
+import math
+import os
+import re
+import signal
+import time
+import tomllib
+import traceback as tb_mod
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from netswarm.config import Scenario, ScenarioError, load_scenario, parse_scenario
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+    from netswarm.experiments.store import Store
+
+__all__ = [
+    "RunFn",
+    "RunSpec",
+    "Sweep",
+    "SweepFile",
+    "SweepReport",
+    "canonical_json",
+    "execute",
+    "expand",
+    "load_sweep",
+    "parse_sweep",
+    "run_one",
+]
+
+RunFn = Callable[[Mapping[str, Any], int], dict[str, Any]]
+"""What a worker calls for one run: (scenario as a JSON-ready dict, seed) -> flat result record."""
+
+ResultHook = Callable[["RunSpec", str, dict[str, Any] | None], None]
+"""Called in the main process after each run's row is committed: (spec, status, result or None)."""
+
+_NAME = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$"
+
+
+def canonical_json(value: Any) -> str:
+    """The one JSON text of ``value`` that hashes are taken over: sorted keys, no spaces, no NaN."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def _digest(value: Any, length: int) -> str:
+    return hashlib.sha256(canonical_json(value).encode("ascii")).hexdigest()[:length]
+
+
+# --------------------------------------------------------------------------------------------- file
+def _flatten_grid(table: Mapping[str, Any], prefix: str = "") -> dict[str, list[Any]]:
+    """``{"swarm": {"n_robots": [5, 10]}}`` (TOML's unquoted dotted keys) -> ``{"swarm.n_robots": [5, 10]}``.
+
+    Grid values are always lists, so any table inside ``[grid]`` can only be a group of dotted keys.
+    """
+    out: dict[str, list[Any]] = {}
+    for key, value in table.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten_grid(value, f"{dotted}."))
+        elif isinstance(value, list) and value:
+            out[dotted] = value
+        else:
+            raise ValueError(f"{dotted}: must be a non-empty list of values")
+    return out
+
+
+def _is_section(path: Sequence[str]) -> bool:
+    """Whether ``path`` names a fixed sub-table of the scenario (``radio``, ``run``...), not a value.
+
+    An explicit point may write ``radio.range_m = 350`` unquoted, which TOML turns into a ``radio`` table;
+    such tables are entered. A table at a field whose type is a union (``radio.latency``, selected by its
+    ``kind``) is a value and replaces the base's table as a whole.
+    """
+    model: Any = Scenario
+    for key in path:
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return False
+        info = model.model_fields.get(key)
+        if info is None:
+            return False
+        model = info.annotation
+    return isinstance(model, type) and issubclass(model, BaseModel)
+
+
+def _flatten_point(table: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        path = (*prefix, *key.split("."))
+        if isinstance(value, Mapping) and _is_section(path):
+            out.update(_flatten_point(value, path))
+        else:
+            out[".".join(path)] = value
+    return out
+
+
+class SweepFile(BaseModel):
+    """The sweep file's schema, as written; :func:`parse_sweep` resolves it into a :class:`Sweep`."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: Annotated[str, Field(pattern=_NAME, max_length=120)] | None = None
+    description: str = ""
+    base: str | None = None
+    scenario: dict[str, Any] | None = None
+    grid: dict[str, list[Any]] = {}
+    points: tuple[dict[str, Any], ...] = ()
+    seeds: tuple[int, ...]
+
+    @field_validator("grid", mode="before")
+    @classmethod
+    def _grid(cls, value: Any) -> Any:
+        if not isinstance(value, Mapping):
+            raise ValueError("must be a table of dotted keys -> lists of values")
+        return _flatten_grid(value)
+
+    @field_validator("points", mode="before")
+    @classmethod
+    def _points(cls, value: Any) -> Any:
+        if not isinstance(value, list | tuple) or not all(isinstance(p, Mapping) for p in value):
+            raise ValueError("must be a list of tables ([[points]])")
+        flat = [_flatten_point(p) for p in value]
+        for i, p in enumerate(flat):
+            if not p:
+                raise ValueError(f"[{i}]: an explicit point needs at least one override")
+        return tuple(flat)
+
+    @field_validator("seeds", mode="before")
+    @classmethod
+    def _seeds(cls, value: Any) -> Any:
+        rule = "must be a count k >= 1 (seeds 1..k) or a non-empty list of distinct integers >= 0"
+        if isinstance(value, bool):
+            raise ValueError(rule)
+        if isinstance(value, int):
+            if value < 1:
+                raise ValueError(rule)
+            return tuple(range(1, value + 1))
+        if (not isinstance(value, list | tuple) or not value
+                or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+                or len(set(value)) != len(value)):
+            raise ValueError(rule)
+        return tuple(value)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SweepFile:
+        if (self.base is None) == (self.scenario is None):
+            raise ValueError('base: give exactly one of base = "scenario.toml" or a [scenario] table')
+        overrides = [("grid", k) for k in self.grid] + [
+            (f"points[{i}]", k) for i, p in enumerate(self.points) for k in p]
+        for where, key in overrides:
+            if key == "seed" or key.startswith("seed."):
+                raise ValueError(f"{where}.seed: set seeds with the sweep's seeds, not an override")
+        for i, p in enumerate(self.points):
+            both = sorted(set(p) & set(self.grid))
+            if both:
+                raise ValueError(f"points[{i}].{both[0]}: also in [grid]; a key may be in only one")
+        return self
+
+
+def _format_error(err: ValidationError) -> str:
+    first = err.errors()[0]
+    loc = ".".join(str(part) for part in first["loc"])
+    msg = str(first["msg"])
+    if msg.startswith("Value error, "):
+        msg = msg.removeprefix("Value error, ")
+        head = msg.split(" ")[0]
+        # A validator that names a sub-field ("radio.range_m: ...", "[2]: ...") goes after the location.
+        if head.endswith(":"):
+            sep = "" if head.startswith("[") or not loc else "."
+            return f"{loc}{sep}{msg}" if loc else msg
+    if first["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif first["type"] == "missing":
+        msg = "required"
+    return f"{loc or '<sweep>'}: {msg}"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: the resolved base scenario, grid (dotted key -> values), explicit points, seeds."""
+
+    name: str
+    base: Scenario
+    grid: dict[str, list[Any]] = field(hash=False)
+    points: tuple[dict[str, Any], ...] = field(hash=False)
+    seeds: tuple[int, ...]
+    description: str = ""
+    source: Path | None = None
+
+
+def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
+                default_name: str | None = None) -> Sweep:
+    """Validate a sweep mapping; ``base`` is resolved against ``base_dir`` (the sweep file's directory)."""
+    try:
+        sf = SweepFile.model_validate(dict(data))
+    except ValidationError as err:
+        raise ScenarioError(_format_error(err)) from None
+    name = sf.name or default_name
+    if name is None or not re.match(_NAME, name):
+        # The name becomes the default store's file name: no path separators, no leading dot.
+        raise ScenarioError(f"name: required (the default, {name!r}, is not a valid name)"
+                            if name else "name: required")
+    if sf.base is not None:
+        path = Path(sf.base)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        try:
+            base = load_scenario(path)
+        except ScenarioError as err:
+            raise ScenarioError(f"base: {err}") from None
+    else:
+        try:
+            base = parse_scenario(sf.scenario or {})
+        except ScenarioError as err:
+            raise ScenarioError(f"scenario.{err}") from None
+    return Sweep(name=name, base=base, grid=dict(sf.grid), points=sf.points, seeds=sf.seeds,
+                 description=sf.description)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep TOML file (its name defaults to the file's stem)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ScenarioError(f"{p}: cannot read sweep file ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{p}: not a UTF-8 text file") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{p}: malformed TOML ({err})") from None
+    return dataclasses.replace(parse_sweep(data, base_dir=p.parent, default_name=p.stem), source=p)
+
+
+# --------------------------------------------------------------------------------------------- expansion
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: which point (its overrides), which seed, and the run key identifying it.
+
+    ``scenario`` is the point's complete scenario (base + overrides, ``seed`` set to the run's seed) as a
+    JSON-ready dict: all a worker needs. ``overrides`` are as the schema normalises them (``300`` for a
+    float field reads back ``300.0``; a loss table gets its defaults), so equal scenarios spelled
+    differently share a key.
+    """
+
+    sweep: str
+    point_index: int
+    point_id: str
+    overrides: dict[str, Any] = field(hash=False)
+    seed: int
+    key: str
+    scenario: dict[str, Any] = field(hash=False, repr=False)
+
+
+def _value_at(data: Mapping[str, Any], dotted: str) -> Any:
+    node: Any = data
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def _describe(overrides: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={canonical_json(v)}" for k, v in overrides.items()) or "(base)"
+
+
+def _base_identity(base: Scenario) -> dict[str, Any]:
+    # The base's own seed never reaches a run (the sweep's seeds do): leave it out of the key.
+    data = base.model_dump(mode="json")
+    data.pop("seed", None)
+    return data
+
+
+def _points(sweep: Sweep) -> Iterator[tuple[str, dict[str, Any]]]:
+    """(label for errors, overrides) of every point: each explicit point with each grid combination."""
+    keys = list(sweep.grid)
+    for i, point in enumerate(sweep.points or ({},)):
+        for values in itertools.product(*sweep.grid.values()):
+            combo = dict(zip(keys, values, strict=True))
+            label = f"points[{i}]" if sweep.points else ""
+            if combo:
+                label = f"{label} with grid ({_describe(combo)})" if label else f"grid ({_describe(combo)})"
+            yield label or "base", {**point, **combo}
+
+
+def expand(sweep: Sweep) -> list[RunSpec]:
+    """Every run of ``sweep``, point by point (grid in file order, the first key slowest), then by seed.
+
+    Pure and deterministic. Builds each point's scenario, so an override that makes an invalid scenario is
+    a :class:`ScenarioError` naming the point, before any run starts; so is a point that duplicates another.
+    """
+    base_id = _base_identity(sweep.base)
+    specs: list[RunSpec] = []
+    seen: dict[str, str] = {}
+    for index, (where, overrides) in enumerate(_points(sweep)):
+        try:
+            scenario = sweep.base.with_overrides(overrides)
+        except ScenarioError as err:
+            raise ScenarioError(f"{where}: {err}") from None
+        resolved = scenario.model_dump(mode="json")
+        normal = {k: _value_at(resolved, k) for k in sorted(overrides)}
+        point_id = _digest(normal, 12)
+        if point_id in seen:
+            raise ScenarioError(f"{where}: the same point as {seen[point_id]}")
+        seen[point_id] = where
+        for seed in sweep.seeds:
+            specs.append(RunSpec(
+                sweep=sweep.name, point_index=index, point_id=point_id, overrides=normal, seed=seed,
+                key=_digest({"base": base_id, "overrides": normal, "seed": seed}, 32),
+                scenario={**resolved, "seed": seed}))
+    return specs
+
+
+# --------------------------------------------------------------------------------------------- one run
+def run_one(spec: RunSpec | Mapping[str, Any], seed: int | None = None) -> dict[str, Any]:
+    """Run one (scenario, seed) and return every metric plus ``wall_time_s``, ``events`` and ``version``.
+
+    Takes a :class:`RunSpec` or a scenario as a plain dict (what the sweep sends a worker: cheap to ship,
+    no state beyond its arguments). ``seed`` defaults to the spec's.
+    """
+    from netswarm.sim import run
+
+    if isinstance(spec, RunSpec):
+        data: Mapping[str, Any] = spec.scenario
+        seed = spec.seed if seed is None else seed
+    else:
+        data = spec
+    if seed is None:
+        raise TypeError("run_one: a seed is required with a scenario dict")
+    result = run(parse_scenario(dict(data)), seed)
+    record = result.metrics.as_dict()
+    record.update(wall_time_s=result.wall_time_s, events=result.events_processed, version=result.version)
+    return record
+
+
+# --------------------------------------------------------------------------------------------- execution
+@dataclass
+class SweepReport:
+    """What one invocation of :func:`execute` did."""
+
+    total: int
+    skipped: int = 0
+    finished: int = 0
+    failed: int = 0
+    died: int = 0
+    wall_s: float = 0.0
+    workers: int = 0
+
+    @property
+    def not_run(self) -> int:
+        return self.total - self.skipped - self.finished - self.failed - self.died
+
+
+def submission_order(specs: Sequence[RunSpec]) -> list[RunSpec]:
+    """Seed-major order (every point's first seed, then every point's second...): a sweep stopped early
+    has every point covered by its first seeds rather than the first points by all of theirs."""
+    rank = {s: i for i, s in enumerate(dict.fromkeys(sp.seed for sp in specs))}
+    return sorted(specs, key=lambda sp: (rank[sp.seed], sp.point_index))
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    # Worker processes started now inherit "ignore SIGINT": a terminal's Ctrl-C (sent to the whole
+    # process group) then reaches only this process, which cancels the runs and closes the cluster in order.
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to arrange
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+# No dashboard; the scheduler's remaining HTTP routes (health, metrics) on any free local port, so that
+# several sweeps, or another Dask user on the machine, never contend for the default 8787.
+LOCAL_SCHEDULER: dict[str, Any] = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
+
+
+@contextlib.contextmanager
+def connect(scheduler: str | None = None, n_workers: int | None = None) -> Iterator[Client]:
+    """A client of the cluster at ``scheduler`` or, by default, of a new local cluster of processes.
+
+    The local cluster has ``n_workers`` (default: one per core) single-threaded worker processes — the
+    simulator is pure Python holding the GIL, so threads would not help — and no dashboard.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")  # type: ignore[no-untyped-call]
+        except (OSError, TimeoutError) as err:
+            raise ScenarioError(f"scheduler: cannot connect to {scheduler} ({err})") from None
+        try:
+            yield client
+        finally:
+            client.close()  # type: ignore[no-untyped-call]
+        return
+    n = n_workers if n_workers is not None else (os.cpu_count() or 1)
+    with _sigint_ignored():
+        cluster = LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.CRITICAL, scheduler_kwargs=LOCAL_SCHEDULER)
+    try:
+        with Client(cluster) as client:  # type: ignore[no-untyped-call]
+            yield client
+    finally:
+        cluster.close()
+
+
+def _one_line(exc: BaseException) -> str:
+    from distributed import KilledWorker
+
+    if isinstance(exc, KilledWorker):
+        return "KilledWorker: every worker that ran it died (a crash, or out of memory)"
+    text = str(exc).strip().splitlines()
+    line = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+    return line if len(line) <= 500 else line[:497] + "..."
+
+
+def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = None,
+            scheduler: str | None = None, n_workers: int | None = None, run_fn: RunFn = run_one,
+            on_result: ResultHook | None = None) -> SweepReport:
+    """Run every spec the store does not hold as finished, on Dask, writing each row as it completes.
+
+    Uses ``client`` if given, else connects to ``scheduler`` or starts a local cluster (closed at the end).
+    ``run_fn`` must be importable by the workers (default :func:`run_one`). A run that raises is stored as
+    ``failed`` with its error, one whose worker died as ``died``; the sweep goes on. On KeyboardInterrupt
+    (or an exception from ``on_result``) the outstanding runs are cancelled, the cluster is closed, and the
+    exception propagates: every row already written stays.
+    """
+    from distributed import CancelledError, KilledWorker, as_completed
+
+    t0 = time.perf_counter()
+    report = SweepReport(total=len(specs))
+    done = store.finished_keys()
+    todo = submission_order([s for s in specs if s.key not in done])
+    report.skipped = report.total - len(todo)
+    if not todo:
+        return report
+    with contextlib.ExitStack() as stack:
+        if client is None:
+            client = stack.enter_context(connect(scheduler, n_workers))
+        report.workers = len(client.scheduler_info().get("workers", {}))
+        # pure=False: runs are identified by the store's key, not Dask's hashing of the arguments.
+        # retries=0: a run is deterministic, so one that raised would raise again; a worker's death is
+        # retried by the scheduler (distributed.scheduler.allowed-failures) and then reported as died.
+        futures = client.map(run_fn, [s.scenario for s in todo], [s.seed for s in todo], pure=False,
+                             retries=0)
+        by_key = {f.key: s for f, s in zip(futures, todo, strict=True)}
+        pending = set(futures)
+        try:
+            for fut in as_completed(futures):  # type: ignore[no-untyped-call]
+                pending.discard(fut)
+                spec = by_key[fut.key]
+                result: dict[str, Any] | None = None
+                status = "finished"
+                try:
+                    result = fut.result()
+                except CancelledError:
+                    continue  # not run: retried next time
+                except Exception as exc:
+                    status = "died" if isinstance(exc, KilledWorker) else "failed"
+                    store.put_failure(spec, status, _one_line(exc), "".join(
+                        tb_mod.format_exception(type(exc), exc, exc.__traceback__)))
+                else:
+                    store.put_result(spec, result)
+                fut.release()
+                setattr(report, status, getattr(report, status) + 1)
+                if on_result is not None:
+                    on_result(spec, status, result)
+        except BaseException:
+            client.cancel(list(pending))  # type: ignore[no-untyped-call]
+            raise
+        finally:
+            report.wall_s = time.perf_counter() - t0
+    return report
+
+
+def runs_per_minute(runs: int, wall_s: float) -> float:
+    return 60.0 * runs / wall_s if wall_s > 0 else math.nan

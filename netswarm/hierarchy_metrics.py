@@ -1,0 +1,95 @@
+"""Protocol metrics of the hierarchical organisation (paper §III-B): are the hop indices right?
+
+The paper states that "the hierarchical index of a robot is the length of the shortest path, in terms of
+number of hops, from the robot to the leader robot". Only the metrics may check that against ground
+truth: at every control round the true hop distance to the leader is a breadth-first search on the true
+Rc-graph (the same graph the medium uses to decide who can hear whom), and each robot's believed index
+is compared with it (``NO_HOP`` is correct exactly for a robot the leader cannot reach).
+
+* ``hop_correct_fraction`` — over the travel phase, the fraction of (round, live follower) samples whose
+  index equals the true distance;
+* ``hop_settle_s`` — the first round (simulation clock, HELLOs start at 0) at which every live robot's
+  index is right: how long the indices take to settle after start;
+* ``lost_leader_max`` / ``lost_leader_final`` — live followers with no index (``NO_HOP``), worst round of
+  the travel phase and at the end;
+* ``hop_phantom_steps`` — rounds in which some follower holds a finite index although the true graph
+  has no path to the leader: the signature of an index loop (count to infinity) — the indices of such
+  robots can only have come from each other;
+* ``hop_index_max`` — the largest index any robot held; above N - 1 it cannot be a shortest path.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from netswarm.radio.packets import NO_HOP
+
+__all__ = ["HopMetricsAccumulator", "true_hop_distances"]
+
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+def true_hop_distances(n_robots: int, src: IntArray, dst: IntArray, alive: BoolArray,
+                       leader: int) -> IntArray:
+    """Hops from ``leader`` to every robot on the graph of live robots with edges (src, dst)."""
+    out = np.full(n_robots, NO_HOP, dtype=np.int64)
+    if not alive[leader]:
+        return out
+    keep = alive[src] & alive[dst]
+    graph = coo_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])),
+                       shape=(n_robots, n_robots)).tocsr()
+    d = shortest_path(graph, directed=False, unweighted=True, indices=leader)
+    reach = np.isfinite(d)
+    out[reach] = d[reach].astype(np.int64)
+    return out
+
+
+class HopMetricsAccumulator:
+    """Running hop-index statistics; O(N) state."""
+
+    def __init__(self, n_robots: int, leader: int) -> None:
+        self.n = n_robots
+        self.leader = leader
+        self.samples = 0
+        self.correct = 0
+        self.settle_s = math.nan
+        self.lost_max = 0
+        self.lost_last = 0
+        self.phantom_steps = 0
+        self.index_max = 0
+
+    def observe(self, now_s: float, hop: IntArray, alive: BoolArray, src: IntArray, dst: IntArray,
+                *, travelling: bool) -> None:
+        truth = true_hop_distances(self.n, src, dst, alive, self.leader)
+        followers = alive.copy()
+        followers[self.leader] = False
+        right = hop == truth
+        if math.isnan(self.settle_s) and bool(right[alive].all()):
+            self.settle_s = now_s
+        self.index_max = max(self.index_max, int(hop[alive].max(initial=0)))
+        phantom = followers & (hop != NO_HOP) & (truth == NO_HOP)
+        self.phantom_steps += int(bool(phantom.any()))
+        lost = int((followers & (hop == NO_HOP)).sum())
+        self.lost_last = lost
+        if travelling:
+            self.samples += int(followers.sum())
+            self.correct += int((right & followers).sum())
+            self.lost_max = max(self.lost_max, lost)
+
+    def finish(self) -> dict[str, Any]:
+        """The RunMetrics fields this accumulator owns."""
+        return {
+            "hop_correct_fraction": self.correct / self.samples if self.samples else math.nan,
+            "hop_settle_s": self.settle_s,
+            "lost_leader_max": self.lost_max,
+            "lost_leader_final": self.lost_last,
+            "hop_phantom_steps": self.phantom_steps,
+            "hop_index_max": self.index_max,
+        }

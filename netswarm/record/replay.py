@@ -1,0 +1,349 @@
+"""Reading a netswarm MCAP back: the run's metrics recomputed from the log alone, and a file summary.
+
+:func:`metrics_from_log` replays the logged control steps through the same
+:class:`netswarm.metrics.MetricsAccumulator` the simulation used, with the same arrays rebuilt from the
+log: true positions and liveness from ``/robots/state``, the true Rc-graph and the closest approach from
+the medium's own pair function over those positions (radius from the ``start`` event), the neighbour
+tables from ``/tables/changes`` (every entry added, refreshed and removed, with the time it was heard),
+and the channel counters from every HELLO, delivery and loss in ``/radio/packets``, summed in the order
+the medium summed them. The run's end metrics stored in the file are never read, so comparing the two is
+a real check of the log.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.reader import make_reader
+from numpy.typing import NDArray
+
+from netswarm.config import Scenario, Strategy, parse_scenario
+from netswarm.geometry.paths import build_path
+from netswarm.metrics import MetricsAccumulator, RunMetrics, components, jain_index
+from netswarm.radio.medium import ChannelCounters, candidate_pairs
+from netswarm.radio.packets import Role
+from netswarm.record.errors import LogError
+from netswarm.record.pbwire import I64, LEN, VARINT, decode_fields, read_rows
+from netswarm.record.schemas import (
+    PACKET_COLUMNS,
+    ROBOT_ROWS,
+    ROBOT_STATES_CONNECTED,
+    ROBOT_STATES_ROBOTS,
+    ROBOT_STATES_T,
+    ROBOT_STATES_TRAVELLING,
+    TABLE_COLUMNS,
+)
+
+__all__ = ["LogInfo", "LogMetrics", "info", "metrics_from_log", "read_metadata"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+def read_metadata(path: Path) -> dict[str, str]:
+    try:
+        with path.open("rb") as fh:
+            for record in make_reader(fh).iter_metadata():
+                if record.name == "netswarm":
+                    return dict(record.metadata)
+    except OSError as err:
+        raise LogError(f"{path}: cannot read ({err.strerror})") from None
+    except Exception as err:  # the mcap reader raises its own error types for corrupt files
+        raise LogError(f"{path}: not a readable MCAP file ({err})") from None
+    raise LogError(f"{path}: no netswarm metadata (not written by netswarm run --mcap?)")
+
+
+def _columns(buf: bytes, spec: dict[str, tuple[int, str]]) -> tuple[float, dict[str, NDArray[Any]]]:
+    by_number = {num: (name, dt) for name, (num, dt) in spec.items()}
+    out: dict[str, NDArray[Any]] = {name: np.zeros(0, dtype=dt) for name, (_, dt) in spec.items()}
+    t_s = 0.0
+    for number, wire, start, end in decode_fields(buf):
+        if number == 1 and wire == I64:
+            t_s = float(np.frombuffer(buf, "<f8", 1, start)[0])
+        elif wire == LEN and number in by_number:
+            name, dt = by_number[number]
+            out[name] = np.frombuffer(buf, dtype=dt, count=(end - start) // np.dtype(dt).itemsize,
+                                      offset=start)
+    return t_s, out
+
+
+@dataclass
+class _State:
+    t_s: float
+    travelling: bool
+    connected: bool
+    rows: NDArray[np.void]
+
+
+def _state(buf: bytes, n: int) -> _State:
+    t_s, travelling, connected, rows_at = 0.0, False, False, -1
+    for number, wire, start, end in decode_fields(buf, stop_at=ROBOT_STATES_ROBOTS):
+        if wire == -1:
+            rows_at = start
+        elif number == ROBOT_STATES_T and wire == I64:
+            t_s = float(np.frombuffer(buf, "<f8", 1, start)[0])
+        elif number == ROBOT_STATES_TRAVELLING and wire == VARINT:
+            travelling = bool(end)
+        elif number == ROBOT_STATES_CONNECTED and wire == VARINT:
+            connected = bool(end)
+    if rows_at < 0:
+        raise LogError("robot state message without robots")
+    return _State(t_s, travelling, connected, read_rows(buf, rows_at, ROBOT_ROWS, n))
+
+
+class _Tables:
+    """All neighbour tables rebuilt from their logged changes: sorted keys and the time each was heard."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.heard = np.zeros(0)
+
+    def apply(self, c: dict[str, NDArray[Any]]) -> None:
+        n = self.n
+        if c["removed_owner"].shape[0]:
+            gone = c["removed_owner"].astype(np.int64) * n + c["removed_neighbour"]
+            keep = ~np.isin(self.keys, gone, assume_unique=True)
+            self.keys, self.heard = self.keys[keep], self.heard[keep]
+        if c["refreshed_owner"].shape[0]:
+            k = c["refreshed_owner"].astype(np.int64) * n + c["refreshed_neighbour"]
+            self.heard[np.searchsorted(self.keys, k)] = c["refreshed_heard_t_s"]
+        if c["added_owner"].shape[0]:
+            k = c["added_owner"].astype(np.int64) * n + c["added_neighbour"]
+            keys = np.concatenate((self.keys, k))
+            heard = np.concatenate((self.heard, c["added_heard_t_s"]))
+            order = np.argsort(keys, kind="stable")
+            self.keys, self.heard = keys[order], heard[order]
+
+
+class _Channel:
+    """The medium's counters, re-summed from the logged packets in the medium's order."""
+
+    def __init__(self, constant_latency: bool) -> None:
+        self.c = ChannelCounters()
+        self.constant = constant_latency
+
+    def apply(self, p: dict[str, NDArray[Any]]) -> None:
+        c = self.c
+        c.sent += int(p["hello_t_s"].shape[0])
+        reason = p["loss_reason"]
+        lost_channel = int(np.count_nonzero(reason == 1))
+        lost_failed = int(np.count_nonzero(reason == 2))
+        c.near_out_of_range += int(np.count_nonzero(reason == 0))
+        counts = p["hello_delivered"].astype(np.int64)
+        lat = p["delivery_latency_s"]
+        c.delivered += int(lat.shape[0])
+        c.lost_channel += lost_channel
+        c.lost_receiver_failed += lost_failed
+        c.in_range += int(lat.shape[0]) + lost_channel + lost_failed
+        if lat.shape[0] == 0:
+            return
+        nz = counts[counts > 0]
+        starts = np.concatenate(([0], np.cumsum(nz)[:-1]))
+        if self.constant:
+            # Medium: latency_sum_s += delay * n for each broadcast.
+            sums = lat[starts] * nz
+        else:
+            # Medium: latency_sum_s += float(delays.sum()). numpy's sum associates as a0 + (a1 + ...),
+            # which reduceat matches only for one or two values; longer groups are summed the same way
+            # the medium did, one by one.
+            sums = np.add.reduceat(lat, starts)
+            for j in np.flatnonzero(nz >= 3).tolist():
+                sums[j] = lat[starts[j]:starts[j] + nz[j]].sum()
+        total = c.latency_sum_s
+        for v in sums.tolist():
+            total += v
+        c.latency_sum_s = total
+        c.latency_max_s = max(c.latency_max_s, float(lat.max()))
+
+
+@dataclass
+class LogMetrics:
+    metrics: RunMetrics
+    counters: ChannelCounters
+    metadata: dict[str, str]
+    complete: bool
+    steps: int
+
+
+def _messages(path: Path, topics: list[str]) -> Iterator[tuple[str, bytes]]:
+    with path.open("rb") as fh:
+        for _, channel, message in make_reader(fh).iter_messages(topics=topics, log_time_order=True):
+            yield channel.topic, message.data
+
+
+def metrics_from_log(path: Path) -> LogMetrics:
+    """Every RunMetrics field of the run recorded in ``path``, from its messages alone."""
+    meta = read_metadata(path)
+    sc: Scenario = parse_scenario(json.loads(meta["scenario_json"]))
+    n, rc, rd = sc.swarm.n_robots, sc.radio.range_m, sc.motion.desired_distance_m
+    acc = MetricsAccumulator(n, rc, rd)
+    hop_acc: Any = None
+    leader = -1
+    tables = _Tables(n)
+    channel = _Channel(sc.radio.latency.kind == "constant")
+    pair_radius = float("nan")
+    travel_start_s, init_bic = float("nan"), False
+    arrival_s = np.full(n, np.nan)
+    last: _State | None = None
+    last_pairs: Any = None
+    steps = 0
+    for topic, data in _messages(path, ["/events", "/radio/packets", "/tables/changes", "/robots/state"]):
+        if topic == "/radio/packets":
+            channel.apply(_columns(data, PACKET_COLUMNS)[1])
+        elif topic == "/tables/changes":
+            tables.apply(_columns(data, TABLE_COLUMNS)[1])
+        elif topic == "/events":
+            ev = json.loads(data)
+            kind, d = ev["kind"], ev["data"]
+            if kind == "start":
+                pair_radius = float(d["pair_radius_m"])
+            elif kind == "travel_start":
+                travel_start_s, init_bic = float(ev["t_s"]), bool(d["biconnected"])
+            elif kind == "arrived":
+                arrival_s[int(d["robot"])] = float(d["travel_time_s"])
+        else:
+            st = _state(data, n)
+            rows = st.rows
+            if steps == 0 and sc.leader.strategy is not Strategy.LEADERLESS:
+                from netswarm.hierarchy_metrics import HopMetricsAccumulator
+
+                leaders = np.flatnonzero(rows["role"] == int(Role.LEADER))
+                leader = int(leaders[0]) if leaders.shape[0] else -1
+                hop_acc = HopMetricsAccumulator(n, leader)
+            steps += 1
+            pos = np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1)
+            vel = np.stack((rows["vx_mps"], rows["vy_mps"], rows["vz_mps"]), axis=1)
+            alive = rows["alive"].astype(bool)
+            pairs = candidate_pairs(pos, vel, st.t_s, pair_radius)
+            src, dst, dist = pairs.true_pairs(rc)
+            if hop_acc is not None:
+                hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst,
+                                travelling=st.travelling)
+            if st.travelling:
+                owner, nbr = tables.keys // n, tables.keys % n
+                d = np.take(pos, owner, axis=0) - np.take(pos, nbr, axis=0)
+                acc.observe(alive=alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
+                            table_keys=tables.keys, table_age_s=st.t_s - tables.heard,
+                            table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+            last, last_pairs = st, pairs
+    if last is None:
+        raise LogError(f"{path}: no control steps recorded")
+    return LogMetrics(_finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, travel_start_s,
+                              init_bic, arrival_s),
+                      channel.c, meta, meta.get("complete") == "true", steps)
+
+
+def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ctr: ChannelCounters,
+            last: _State, pairs: Any, travel_start_s: float, init_bic: bool,
+            arrival_s: FloatArray) -> RunMetrics:
+    """The same folding as ``netswarm.sim._Run.finish``, from the last logged step."""
+    n = sc.swarm.n_robots
+    rows = last.rows
+    alive = rows["alive"].astype(bool)
+    src, dst, _ = pairs.true_pairs(sc.radio.range_m)
+    _, labels = components(n, src, dst, alive)
+    alive_labels = labels[alive]
+    member_loss = 0
+    if alive_labels.shape[0]:
+        member_loss = int(alive_labels.shape[0] - np.bincount(alive_labels).max())
+    arrived = ~np.isnan(arrival_s) & alive
+    dist = np.array(rows["odometer_m"])[alive]
+    mean_dist = float(dist.mean()) if dist.shape[0] else float("nan")
+    path_len = build_path(sc.path).length_m
+    all_done = last.travelling and bool((rows["arrived"].astype(bool) | ~alive).all())
+    return acc.finish(
+        n_robots=n,
+        path_length_m=path_len,
+        init_time_s=travel_start_s,
+        init_biconnected=init_bic,
+        arrived_fraction=float(arrived.sum() / max(1, int(alive.sum()))),
+        travel_time_s=float(np.mean(arrival_s[arrived])) if arrived.any() else float("nan"),
+        completion_time_s=float(np.max(arrival_s[arrived])) if arrived.any() else float("nan"),
+        travel_distance_m=mean_dist,
+        travel_efficiency=path_len / mean_dist if mean_dist > 0 else float("nan"),
+        travel_variance_index=jain_index(dist),
+        member_loss=member_loss,
+        packets_sent=ctr.sent,
+        packet_delivery_ratio=ctr.delivery_ratio,
+        latency_mean_s=ctr.mean_latency_s,
+        latency_max_s=ctr.latency_max_s,
+        sim_time_s=last.t_s,
+        timed_out=not all_done,
+        strategy=str(sc.leader.strategy),
+        leader_id=leader,
+        **(hop_acc.finish() if hop_acc is not None else {}),
+    )
+
+
+# ------------------------------------------------------------------------------------ info
+@dataclass
+class LogInfo:
+    path: Path
+    size_bytes: int
+    start_ns: int
+    end_ns: int
+    topics: dict[str, tuple[str, int]] = field(default_factory=dict)  # topic -> (schema, messages)
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+def info(path: Path) -> LogInfo:
+    """Topics, schema names, message counts, time span and the netswarm metadata of ``path``."""
+    meta = read_metadata(path)
+    with path.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    if summary is None or summary.statistics is None:
+        raise LogError(f"{path}: no summary section")
+    stats = summary.statistics
+    counts: Counter[int] = Counter(stats.channel_message_counts)
+    topics: dict[str, tuple[str, int]] = {}
+    for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
+        schema = summary.schemas.get(ch.schema_id)
+        topics[ch.topic] = (schema.name if schema is not None else "", counts[cid])
+    return LogInfo(path, path.stat().st_size, stats.message_start_time, stats.message_end_time, topics,
+                   meta)
+
+
+def format_info(li: LogInfo) -> str:
+    m = li.metadata
+    epoch = int(m.get("epoch_ns", "0"))
+    lines = [
+        f"file        {li.path}  ({li.size_bytes:,} bytes)",
+        f"complete    {m.get('complete')}  ({m.get('end_reason')})",
+        f"run         {m.get('scenario_name')}  seed {m.get('seed')}  netswarm {m.get('version')}",
+        f"command     {' '.join(json.loads(m.get('command', '[]')))}",
+        f"sim time    {(li.start_ns - epoch) / 1e9:.3f} .. {(li.end_ns - epoch) / 1e9:.3f} s"
+        f"  ({li.duration_s:.3f} s; log time = epoch {epoch} ns + sim time)",
+        "topics",
+    ]
+    width = max((len(t) for t in li.topics), default=10)
+    for topic, (schema, count) in li.topics.items():
+        lines.append(f"  {topic:<{width}}  {count:>9,d}  {schema}")
+    lines.append(f"  {'total':<{width}}  {sum(c for _, c in li.topics.values()):>9,d}")
+    lines.append("scenario (TOML)")
+    lines += ["  " + ln for ln in m.get("scenario_toml", "").rstrip().splitlines()]
+    return "\n".join(lines)
+
+
+def metrics_equal(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Field-by-field equality where NaN equals NaN."""
+    if a.keys() != b.keys():
+        return False
+    for k, va in a.items():
+        vb = b[k]
+        if isinstance(va, float) and isinstance(vb, float) and math.isnan(va) and math.isnan(vb):
+            continue
+        if va != vb:
+            return False
+    return True

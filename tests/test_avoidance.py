@@ -1,0 +1,262 @@
+"""Tests for netswarm.control.avoidance: the followers' virtual support force (Fig. 3(a)) and the leader's
+boundary walk (Fig. 3(b), Algorithm 4.1), the latter driven by a simple kinematic loop x += v dt d."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netswarm.control.avoidance import (
+    FREE,
+    BoundaryEvent,
+    BoundaryParams,
+    Following,
+    apply_support_force,
+    boundary_step,
+    cancel_inward,
+    project_to_free_cone,
+)
+from netswarm.geometry.obstacles import Box, Cylinder, Obstacles, Sphere
+from netswarm.obstacles_config import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
+
+STEP_M = 10.0  # v dt: 20 m/s for 0.5 s, the defaults
+CENTRE = np.array([2000.0, 0.0, 0.0])
+CIRCLE = Obstacles((Cylinder(CENTRE, 300.0),))  # the paper's 600 m circle, across the line
+LINE = np.array([[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]])
+
+
+# ------------------------------------------------------------------------------ support force
+def test_support_force_cancels_the_inward_part_only():
+    f = np.array([[-3.0, 4.0, 0.0], [3.0, 4.0, 0.0], [-3.0, 4.0, 0.0]])
+    n = np.array([[1.0, 0.0, 0.0]] * 3)
+    out = cancel_inward(f, n, np.array([True, True, False]))
+    np.testing.assert_allclose(out, [[0.0, 4.0, 0.0], [3.0, 4.0, 0.0], [-3.0, 4.0, 0.0]])
+
+
+unit_vectors = st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda v: math.hypot(*v) > 1e-3).map(
+    lambda v: np.array(v) / math.hypot(*v))
+forces = st.tuples(*[st.floats(-1e4, 1e4)] * 3).map(np.array)
+
+
+@settings(max_examples=300, deadline=None)
+@given(f=forces, n=unit_vectors)
+def test_support_force_never_leaves_an_inward_component_and_keeps_the_tangential_one(f, n):
+    out = cancel_inward(f[None], n[None], np.array([True]))[0]
+    assert out @ n >= -1e-9 * (1.0 + np.linalg.norm(f))
+    np.testing.assert_allclose(out - (out @ n) * n, f - (f @ n) * n, atol=1e-9 * (1.0 + np.linalg.norm(f)))
+    if f @ n >= 0.0:
+        np.testing.assert_array_equal(out, f)
+
+
+def test_cone_projection_in_a_corridor_and_a_corner():
+    corridor = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    np.testing.assert_allclose(project_to_free_cone(np.array([5.0, 3.0, 0.0]), corridor), [0.0, 3.0, 0.0])
+    corner = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    np.testing.assert_allclose(project_to_free_cone(np.array([-1.0, -1.0, 2.0]), corner), [0.0, 0.0, 2.0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(f=forces, normals=st.lists(unit_vectors, min_size=1, max_size=3),
+       probes=st.lists(forces, min_size=5, max_size=5))
+def test_cone_projection_is_feasible_and_no_feasible_vector_is_nearer(f, normals, probes):
+    n = np.array(normals)
+    out = project_to_free_cone(f, n)
+    scale = 1.0 + np.linalg.norm(f)
+    assert (n @ out >= -1e-9 * scale).all()
+    for y in probes:
+        if (n @ y >= 0.0).all():
+            assert np.linalg.norm(out - f) <= np.linalg.norm(y - f) + 1e-7 * scale
+
+
+def test_apply_support_force_acts_within_d_only_and_reports_the_support():
+    pos = np.array([[1500.0, 0.0, 0.0], [1000.0, 0.0, 0.0], [1650.0, 0.0, 0.0]])  # 200, 700, 50 m away
+    f = np.array([[10.0, 5.0, 0.0]] * 3)  # pushing toward the obstacle (+x) and sideways
+    res = apply_support_force(f, pos, CIRCLE, 260.0)
+    np.testing.assert_array_equal(res.active, [True, False, True])
+    np.testing.assert_allclose(res.force, [[0.0, 5.0, 0.0], [10.0, 5.0, 0.0], [0.0, 5.0, 0.0]])
+    np.testing.assert_allclose(res.support, res.force - f)
+
+
+@settings(max_examples=100, deadline=None)
+@given(x=st.floats(500.0, 3500.0), y=st.floats(-1500.0, 1500.0), f=forces)
+def test_apply_support_force_has_no_inward_component_near_and_is_identity_far(x, y, f):
+    obs = Obstacles((Cylinder(CENTRE, 300.0), Sphere(np.array([2000.0, 700.0, 0.0]), 200.0)))
+    pos = np.array([[x, y, 0.0]])
+    res = apply_support_force(f[None], pos, obs, 260.0)
+    dist, normal = obs.query_all(pos)
+    near = dist[0] <= 260.0
+    if near.any():
+        assert (normal[0, near] @ res.force[0] >= -1e-9 * (1.0 + np.linalg.norm(f))).all()
+    else:
+        np.testing.assert_array_equal(res.force[0], f)
+
+
+def test_apply_support_force_without_obstacles_is_identity():
+    f = np.ones((2, 3))
+    res = apply_support_force(f, np.zeros((2, 3)), Obstacles(), 260.0)
+    np.testing.assert_array_equal(res.force, f)
+    assert not res.active.any()
+
+
+# ------------------------------------------------------------------------------ leader's walk
+def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
+    """Kinematic loop: the boundary direction while following, else straight at the next waypoint."""
+    pos = np.array(waypoints[0] if start is None else start, dtype=float)
+    state, idx = FREE, 1
+    events, track = [], [pos.copy()]
+    for _ in range(max_steps):
+        step = boundary_step(state, pos, waypoints, idx, obstacles, params)
+        state, idx = step.state, step.next_index
+        if step.event is not None:
+            events.append((step.event, step.point, idx))
+        direction = step.direction
+        if direction is None:
+            to_goal = waypoints[idx] - pos
+            if np.linalg.norm(to_goal) <= STEP_M:
+                if idx == len(waypoints) - 1:
+                    break
+                idx += 1
+                continue
+            direction = to_goal / np.linalg.norm(to_goal)
+        pos = pos + STEP_M * direction
+        track.append(pos.copy())
+    return np.array(track), events, idx
+
+
+def test_leader_walks_round_a_circle_across_its_segment_and_resumes_at_v_beyond_it():
+    track, events, _ = _walk(CIRCLE, LINE, BoundaryParams())
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    u, v = events[0][1], events[1][1]
+    assert np.linalg.norm(u - CENTRE) == pytest.approx(560.0, abs=STEP_M)  # U at D from the surface
+    assert abs(v[1]) < 1e-6 and v[0] > CENTRE[0] + 300.0  # V on the segment, past the obstacle
+    assert np.linalg.norm(v - CENTRE) == pytest.approx(560.0, abs=STEP_M)  # at the standoff again
+    dist = CIRCLE.nearest(track).distance_m
+    assert dist.min() > 250.0  # never inside, and the walk keeps about D from it
+    assert np.linalg.norm(track[-1] - LINE[-1]) <= STEP_M
+
+
+@pytest.mark.parametrize(("hand", "side"), [(HandRule.LEFT, -1.0), (HandRule.RIGHT, 1.0)])
+def test_left_hand_rule_goes_counterclockwise_and_right_hand_clockwise(hand, side):
+    track, _, _ = _walk(CIRCLE, LINE, BoundaryParams(hand_rule=hand))
+    beside = np.abs(track[:, 0] - CENTRE[0]) < 100.0  # abreast of the obstacle
+    assert beside.any()
+    assert (np.sign(track[beside, 1]) == side).all()
+
+
+def test_shorter_hand_rule_passes_on_the_side_away_from_the_centre():
+    obs = Obstacles((Cylinder(np.array([2000.0, 80.0, 0.0]), 300.0),))  # centre north of the line
+    track, events, _ = _walk(obs, LINE, BoundaryParams(hand_rule=HandRule.SHORTER))
+    assert events[-1][0] is BoundaryEvent.RESUME
+    beside = np.abs(track[:, 0] - 2000.0) < 100.0
+    assert beside.any()
+    assert (track[beside, 1] < 0.0).all()
+
+
+def test_waypoint_inside_the_obstacle_is_skipped_after_coming_back_to_u():
+    waypoints = np.array([[0.0, 0.0, 0.0], CENTRE, [5000.0, 0.0, 0.0]])  # P_{i+1} inside
+    track, events, idx = _walk(CIRCLE, waypoints, BoundaryParams(rejoin=RejoinRule.SEGMENT))
+    kinds = [e for e, _, _ in events]
+    assert kinds == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
+    u, back = events[0][1], events[1][1]
+    assert np.linalg.norm(back - u) <= 0.1 * 260.0 + STEP_M  # the full loop came back to U
+    assert events[1][2] == 2  # now heading for P_{i+2}
+    assert events[2][1][0] > CENTRE[0] + 300.0 and abs(events[2][1][1]) < 1e-6
+    assert CIRCLE.nearest(track).distance_m.min() > 250.0
+    assert idx == 2
+
+
+def test_path_rejoin_skips_every_waypoint_inside_without_looping():
+    dense = np.stack([np.linspace(0.0, 5000.0, 26), np.zeros(26), np.zeros(26)], axis=1)  # every 200 m
+    track, events, _ = _walk(CIRCLE, dense, BoundaryParams())
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    v, resume_idx = events[1][1], events[1][2]
+    assert v[0] > 2300.0
+    assert resume_idx == 13  # (2600, 0): the first waypoint at least D from the obstacle
+    assert CIRCLE.nearest(track).distance_m.min() > 250.0
+
+
+def test_destination_inside_the_obstacle_is_reported_unreachable():
+    waypoints = np.array([[0.0, 0.0, 0.0], CENTRE])
+    _, events, _ = _walk(CIRCLE, waypoints, BoundaryParams(), max_steps=800)
+    kinds = [e for e, _, _ in events]
+    assert kinds[0] is BoundaryEvent.HIT
+    assert BoundaryEvent.UNREACHABLE in kinds
+    assert BoundaryEvent.RESUME not in kinds
+
+
+def test_obstacle_beside_the_path_is_no_encounter():
+    obs = Obstacles((Cylinder(np.array([2000.0, 400.0, 0.0]), 300.0),))  # 100 m from the line
+    track, events, _ = _walk(obs, LINE, BoundaryParams())
+    assert events == []
+    assert np.linalg.norm(track[-1] - LINE[-1]) <= STEP_M
+
+
+def test_free_robot_without_obstacles_keeps_its_controller():
+    step = boundary_step(FREE, np.zeros(3), LINE, 1, Obstacles(), BoundaryParams())
+    assert step.direction is None and step.next_index == 1 and step.event is None
+
+
+def test_following_direction_is_unit_and_never_points_into_the_obstacle():
+    state, pos = FREE, np.array([1400.0, 0.0, 0.0])
+    for _ in range(300):
+        step = boundary_step(state, pos, LINE, 1, CIRCLE, BoundaryParams())
+        state = step.state
+        if step.direction is None:
+            break
+        assert np.linalg.norm(step.direction) == pytest.approx(1.0)
+        _, n = CIRCLE.shapes[0].query(pos)
+        assert step.direction @ n[0] >= -0.2  # at most a slight pull back to the standoff
+        pos = pos + STEP_M * step.direction
+        assert isinstance(state, Following)
+
+
+# ------------------------------------------------------------------------------ 3-D
+def test_sphere_head_on_is_passed_in_the_horizontal_plane():
+    obs = Obstacles((Sphere(CENTRE, 300.0),))
+    track, events, _ = _walk(obs, LINE, BoundaryParams())
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    np.testing.assert_allclose(track[:, 2], 0.0, atol=1e-9)
+    assert obs.nearest(track).distance_m.min() > 250.0
+
+
+def test_sphere_above_the_line_is_passed_underneath_with_the_shorter_rule():
+    obs = Obstacles((Sphere(CENTRE + np.array([0.0, 0.0, 50.0]), 300.0),))
+    track, events, _ = _walk(obs, LINE, BoundaryParams(hand_rule=HandRule.SHORTER))
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    assert track[:, 2].min() < -400.0 and track[:, 2].max() < 1.0
+    np.testing.assert_allclose(track[:, 1], 0.0, atol=1e-9)  # stays in the vertical following plane
+    assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_horizontal_following_plane_goes_round_a_sphere_above_the_line_not_under_it():
+    obs = Obstacles((Sphere(CENTRE + np.array([0.0, 0.0, 50.0]), 300.0),))
+    track, events, _ = _walk(obs, LINE, BoundaryParams(horizontal=True))
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    np.testing.assert_allclose(track[:, 2], 0.0, atol=1e-9)
+    assert track[:, 1].min() < -400.0  # left-hand rule: round the south side
+    assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_yawed_box_in_3d_is_walked_round_and_left_at_the_segment():
+    obs = Obstacles((Box(CENTRE + np.array([0.0, 30.0, 0.0]), np.array([300.0, 200.0, 100.0]), 0.3),))
+    line = np.array([[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]])
+    track, events, _ = _walk(obs, line, BoundaryParams())
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    v = events[1][1]
+    assert abs(v[1]) < 1e-6 and abs(v[2]) < 1e-6
+    assert obs.nearest(v[None]).distance_m[0] > 250.0
+    assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_boundary_params_follow_the_obstacles_config():
+    cfg = ObstaclesConfig(detection_range_m=200.0, hand_rule=HandRule.RIGHT, rejoin=RejoinRule.SEGMENT)
+    p = BoundaryParams.from_config(cfg)
+    assert p.standoff == 200.0 and p.loop_radius == pytest.approx(20.0)
+    assert p.hand_rule is HandRule.RIGHT and p.rejoin is RejoinRule.SEGMENT
+    assert not p.horizontal
+    assert BoundaryParams.from_config(cfg, dimensions=2).horizontal
+    assert BoundaryParams.from_config(ObstaclesConfig(follow_plane=FollowPlane.HORIZONTAL)).horizontal

@@ -1,0 +1,188 @@
+"""Tests for netswarm.control.follower: eq. (7) for followers, Table II for the leader, egalitarian."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netswarm.config import Strategy, parse_scenario
+from netswarm.control.follower import FollowerController, attraction_mask
+from netswarm.geometry.paths import build_path
+from netswarm.protocol.neighbours import TableView
+from netswarm.radio.packets import NO_HOP
+
+RD, RC = 260.0, 300.0
+
+
+def _table(owner, neighbour, position, hop, arrived=None) -> TableView:
+    k = len(owner)
+    return TableView(
+        owner=np.asarray(owner, dtype=np.int64), neighbour=np.asarray(neighbour, dtype=np.int64),
+        position=np.asarray(position, dtype=float).reshape(k, 3), heard_at_s=np.zeros(k),
+        sent_at_s=np.zeros(k), seq=np.zeros(k, dtype=np.int64), role=np.zeros(k, dtype=np.int64),
+        hop_index=np.asarray(hop, dtype=np.int64),
+        arrived=np.zeros(k, dtype=bool) if arrived is None else np.asarray(arrived, dtype=bool),
+    )
+
+
+def _controller(n: int, strategy: str, hop: list[int], leader: int = 0, adaptive: bool = True,
+                **motion: Any) -> FollowerController:
+    scenario = parse_scenario({
+        "swarm": {"n_robots": n},
+        "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
+        "leader": {"strategy": strategy, "leader_id": leader},
+        "motion": motion,
+        "adaptive": {"enabled": adaptive},
+    })
+    return FollowerController(scenario, build_path(scenario.path), leader,
+                              np.asarray(hop, dtype=np.int64))
+
+
+def _step(ctrl: FollowerController, believed, view: TableView, travelling: bool = True):
+    return ctrl.step(np.asarray(believed, dtype=float), view, travelling=travelling,
+                     active=np.ones(ctrl.n, dtype=bool))
+
+
+# ----------------------------------------------------------------------------------- attraction set
+def test_hierarchical_followers_are_attracted_only_by_strictly_lower_indices():
+    owner = np.array([1, 1, 1, 1])
+    nbr_hop = np.array([0, 1, 2, NO_HOP])
+    own = np.array([0, 1])
+    mask = attraction_mask(owner, nbr_hop, own, leader=0, strategy=Strategy.HIERARCHICAL)
+    np.testing.assert_array_equal(mask, [True, False, False, False])
+
+
+def test_follower_without_an_index_is_attracted_by_any_indexed_neighbour():
+    mask = attraction_mask(np.array([1, 1]), np.array([4, NO_HOP]), np.array([0, NO_HOP]), leader=0,
+                           strategy=Strategy.HIERARCHICAL)
+    np.testing.assert_array_equal(mask, [True, False])
+
+
+def test_leader_and_egalitarian_followers_are_attracted_by_every_neighbour():
+    owner = np.array([0, 0, 1, 1])
+    hop = np.array([1, 2, 0, 5])
+    own = np.array([0, 1])
+    np.testing.assert_array_equal(
+        attraction_mask(owner, hop, own, leader=0, strategy=Strategy.HIERARCHICAL)[:2], [True, True])
+    assert attraction_mask(owner, hop, own, leader=0, strategy=Strategy.EGALITARIAN).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(own_hop=st.integers(1, 6), hops=st.lists(st.integers(-1, 8), min_size=1, max_size=6),
+       seed=st.integers(0, 2**16))
+def test_followers_never_feel_attraction_from_neighbours_with_equal_or_higher_index(own_hop, hops, seed):
+    # Moving every equal-or-higher-index neighbour to another place beyond Rd (where it could only
+    # attract) must not change the follower's force at all. (Adaptation off: Avr(i), and so alpha_A,
+    # rightly counts every neighbour.)
+    rng = np.random.default_rng(seed)
+    k = len(hops)
+
+    def placed() -> np.ndarray:
+        ang = rng.uniform(0.0, 2.0 * np.pi, k)
+        r = rng.uniform(RD + 1.0, RC + 200.0, k)
+        return np.column_stack([r * np.cos(ang), r * np.sin(ang), np.zeros(k)])
+
+    base = placed()
+    moved = base.copy()
+    higher = np.array([h == NO_HOP or h >= own_hop for h in hops])
+    moved[higher] = placed()[higher]
+    forces = []
+    for pos in (base, moved):
+        ctrl = _controller(2, "hierarchical", [0, own_hop], leader=0, adaptive=False)
+        believed = np.zeros((2, 3))
+        believed[0] = [1e5, 1e5, 0.0]  # the leader, far away and out of the picture
+        out = _step(ctrl, believed, _table([1] * k, list(range(k)), pos, hops))
+        forces.append(out.f_resultant[1])
+    np.testing.assert_allclose(forces[0], forces[1], atol=1e-9)
+    if higher.all():
+        np.testing.assert_allclose(forces[0], 0.0, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------------- motion
+def test_follower_ignores_a_distant_higher_index_neighbour_but_follows_a_lower_one():
+    believed = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [400.0, 0.0, 0.0]]
+    pos = [[290.0, 0.0, 0.0]]
+    ctrl = _controller(3, "hierarchical", [0, 2, 3], leader=2)
+    still = _step(ctrl, believed, _table([1], [0], pos, [3]))
+    np.testing.assert_allclose(still.velocity[1], 0.0)
+    ctrl = _controller(3, "hierarchical", [0, 2, 3], leader=2)
+    pulled = _step(ctrl, believed, _table([1], [0], pos, [1]))
+    assert pulled.velocity[1, 0] > 0.0
+    np.testing.assert_allclose(pulled.velocity[1, 1:], 0.0, atol=1e-12)
+
+
+def test_egalitarian_follower_follows_any_neighbour():
+    believed = [[400.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    ctrl = _controller(2, "egalitarian", [0, 1], leader=0)
+    out = _step(ctrl, believed, _table([1], [0], [[0.0, 290.0, 0.0]], [5]))
+    assert out.velocity[1, 1] > 0.0
+
+
+def test_followers_repel_from_every_neighbour_whatever_its_index():
+    believed = [[5000.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    ctrl = _controller(2, "hierarchical", [0, 1], leader=0)
+    out = _step(ctrl, believed, _table([1], [0], [[100.0, 0.0, 0.0]], [7]))
+    assert out.velocity[1, 0] < 0.0  # pushed away from the too-close higher-index neighbour
+
+
+def test_only_the_leader_feels_the_guidance_force():
+    believed = [[0.0, 0.0, 0.0], [0.0, 500.0, 0.0]]
+    ctrl = _controller(2, "hierarchical", [0, 1], leader=0)
+    out = _step(ctrl, believed, _table([], [], np.zeros((0, 3)), []))
+    assert np.linalg.norm(out.f_guidance[0]) > 0.0
+    np.testing.assert_allclose(out.f_guidance[1], 0.0)
+    np.testing.assert_allclose(out.velocity[1], 0.0)  # no neighbours, no path: a follower stands still
+    assert out.velocity[0, 0] > 0.0
+
+
+def test_followers_keep_their_beta_ratio_while_the_leader_adapts_its_own():
+    # Leader and follower each have two neighbours at exactly Rd: "stable and strongly connected".
+    believed = np.array([[0.0, 0.0, 0.0], [0.0, -RD, 0.0], [0.0, RD, 0.0], [-RD, -RD, 0.0]])
+    view = _table([0, 0, 1, 1], [1, 2, 0, 3], [believed[1], believed[2], believed[0], believed[3]],
+                  [1, 1, 0, 2])
+    ctrl = _controller(4, "hierarchical", [0, 1, 1, 2], leader=0)
+    _step(ctrl, believed, view)
+    assert ctrl.beta_ratio[0] > 1.0
+    assert ctrl.beta_ratio[1] == 1.0
+
+
+def test_during_initialisation_every_neighbour_attracts():
+    believed = [[5000.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    ctrl = _controller(2, "hierarchical", [0, 1], leader=0)
+    out = _step(ctrl, believed, _table([1], [0], [[290.0, 0.0, 0.0]], [9]), travelling=False)
+    assert out.velocity[1, 0] > 0.0
+
+
+# ----------------------------------------------------------------------------------- stopping
+def test_a_follower_at_the_destination_does_not_know_it_has_arrived():
+    believed = [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]
+    ctrl = _controller(2, "hierarchical", [0, 1], leader=0)
+    ctrl.next_waypoint[:] = 1
+    out = _step(ctrl, believed, _table([], [], np.zeros((0, 3)), []))
+    assert not ctrl.arrived[1]
+    assert out.newly_arrived.shape[0] == 0
+
+
+def test_the_leader_arrives_at_the_destination():
+    believed = [[5000.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    ctrl = _controller(2, "hierarchical", [0, 1], leader=0)
+    _step(ctrl, believed, _table([], [], np.zeros((0, 3)), []))
+    assert ctrl.arrived[0] and not ctrl.arrived[1]
+
+
+@pytest.mark.parametrize(("gap_m", "stops"), [(RD + 5.0, True), (RD + 15.0, False)])
+def test_a_follower_stops_within_rd_plus_th1_of_an_arrived_neighbour(gap_m, stops):
+    believed = [[5000.0, 0.0, 0.0], [5000.0 - gap_m, 0.0, 0.0]]
+    ctrl = _controller(2, "hierarchical", [0, 1], leader=0)
+    _step(ctrl, believed, _table([1], [0], [believed[0]], [0], arrived=[True]))
+    assert bool(ctrl.arrived[1]) is stops
+
+
+def test_controller_refuses_a_leaderless_scenario():
+    scenario = parse_scenario({})
+    with pytest.raises(ValueError, match="strategy"):
+        FollowerController(scenario, build_path(scenario.path), 0, np.zeros(20, dtype=np.int64))

@@ -1,0 +1,112 @@
+"""The hand-encoded protobuf: scene updates and robot rows decode with the real schemas to what was meant."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import foxglove
+import numpy as np
+from foxglove.channels import SceneUpdateChannel
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+from netswarm.radio.packets import Role
+from netswarm.record.scene import ROLE_COLOURS, SceneEncoder, arrow_orientation
+from netswarm.record.schemas import ROBOT_FIELDS, ROBOT_ROWS, SCHEMA_DATA
+
+
+def _message_class(schema_data: bytes, name: str) -> Any:
+    pool = descriptor_pool.DescriptorPool()
+    for f in descriptor_pb2.FileDescriptorSet.FromString(schema_data).file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+
+
+def _scene_update() -> Any:
+    schema = SceneUpdateChannel("/s", context=foxglove.Context()).schema()
+    assert schema is not None and schema.name == "foxglove.SceneUpdate"
+    return _message_class(schema.data, "foxglove.SceneUpdate")
+
+
+def test_robot_entities_have_stable_ids_positions_role_colours_and_labels() -> None:
+    su = _scene_update()
+    enc = SceneEncoder(12, np.array([[0.0, 0, 0], [500, 0, 0]]), 260.0)
+    pos = np.arange(36, dtype=float).reshape(12, 3)
+    role = np.full(12, int(Role.FOLLOWER))
+    role[4] = int(Role.LEADER)
+    hop = np.arange(12) - 1
+    alive = np.ones(12, dtype=bool)
+    alive[7] = False
+    first = su.FromString(enc.robots(5, pos, role, hop, alive))
+    assert len(first.deletions) == 1 and first.deletions[0].type == 1  # ALL: clears an earlier run
+    second = su.FromString(enc.robots(6, pos, role, hop, alive))
+    assert len(second.deletions) == 0
+    assert [e.id for e in second.entities] == [f"robot/{i:02d}" for i in range(12)]
+    e = second.entities[4]
+    assert e.frame_id == "world"
+    p = e.spheres[0].pose.position
+    assert (p.x, p.y, p.z) == (12.0, 13.0, 14.0)
+    c = e.spheres[0].color
+    assert (c.r, c.g, c.b, c.a) == ROLE_COLOURS[int(Role.LEADER)]
+    f = second.entities[7].spheres[0].color
+    assert (f.r, f.g, f.b, f.a) == ROLE_COLOURS[int(Role.FAILED)]
+    assert second.entities[0].texts[0].text.strip() == "0 h-"
+    assert second.entities[11].texts[0].text.strip() == "11 h10"
+
+
+def test_failed_robot_force_arrows_are_deleted_explicitly() -> None:
+    su = _scene_update()
+    enc = SceneEncoder(3, np.array([[0.0, 0, 0], [500, 0, 0]]), 260.0)
+    pos = np.zeros((3, 3))
+    f = np.array([[1.0, 0, 0], [0, 2.0, 0], [0, 0, 0]])
+    alive = np.ones(3, dtype=bool)
+    su.FromString(enc.forces(1, pos, f, f, f, alive))
+    alive[1] = False
+    msg = su.FromString(enc.forces(2, pos, f, f, f, alive))
+    assert [d.id for d in msg.deletions] == ["force/1"]
+    assert [e.id for e in msg.entities] == ["force/0", "force/2"]
+    assert len(msg.entities[0].arrows) == 3
+    end = su.FromString(enc.forces_deleted(3))
+    assert [d.id for d in end.deletions] == ["force/0", "force/1", "force/2"]
+
+
+def test_links_and_static_scene_decode_as_line_primitives() -> None:
+    su = _scene_update()
+    enc = SceneEncoder(3, np.array([[0.0, 0, 0], [500, 0, 0], [900, 100, 0]]), 260.0)
+    pos = np.array([[0.0, 0, 0], [100, 0, 0], [200, 0, 0]])
+    true = su.FromString(enc.true_links(1, pos, np.array([0, 1, 1, 2]), np.array([1, 0, 2, 1])))
+    line = true.entities[0].lines[0]
+    assert [(p.x, p.y) for p in line.points] == [(0.0, 0.0), (100.0, 0.0), (200.0, 0.0)]
+    assert list(line.indices) == [0, 1, 1, 2]  # one segment per undirected pair
+    believed = su.FromString(enc.believed_links(1, pos, np.array([2, 2]), np.array([0, 1])))
+    assert list(believed.entities[0].lines[0].indices) == [2, 0, 2, 1]
+    nothing = su.FromString(enc.believed_links(2, pos, np.zeros(0, np.int64), np.zeros(0, np.int64)))
+    assert len(nothing.entities[0].lines[0].points) == 0
+    static = su.FromString(enc.static(1))
+    assert [e.id for e in static.entities] == ["path", "source", "destination"]
+    assert len(static.entities[0].lines[0].points) == 3
+
+
+def test_arrow_orientation_turns_the_x_axis_onto_each_direction() -> None:
+    d = np.array([[1.0, 0, 0], [-2.0, 0, 0], [0, 3.0, 0], [1.0, 1.0, 1.0], [0, 0, -1.0], [0, 0, 0]])
+    q = arrow_orientation(d)
+    x, y, z, w = q.T
+    # First column of the rotation matrix: the image of +x.
+    img = np.stack((1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)), axis=1)
+    norm = np.linalg.norm(d, axis=1)
+    expect = np.where(norm[:, None] > 0, d / np.where(norm > 0, norm, 1)[:, None], [1.0, 0, 0])
+    assert np.allclose(img, expect)
+
+
+def test_robot_rows_decode_with_the_embedded_robot_states_schema() -> None:
+    cls = _message_class(SCHEMA_DATA["netswarm.RobotStates"], "netswarm.RobotStates")
+    rows = ROBOT_ROWS.empty(3)
+    rows["id"] = [0, 1, 2]
+    rows["x_m"] = [1.5, -2.5, 3.25]
+    rows["hop_index"] = [-1, 0, 7]
+    rows["arrived"] = [0, 1, 0]
+    msg = cls.FromString(rows.tobytes())
+    assert [r.id for r in msg.robots] == [0, 1, 2]
+    assert [r.x_m for r in msg.robots] == [1.5, -2.5, 3.25]
+    assert [r.hop_index for r in msg.robots] == [-1, 0, 7]
+    assert [r.arrived for r in msg.robots] == [False, True, False]
+    assert [f.name for f in msg.robots[0].DESCRIPTOR.fields] == [name for name, _ in ROBOT_FIELDS]
