@@ -81,6 +81,31 @@ def summary(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def rule_summary(robust: list[dict[str, Any]], paper: list[dict[str, Any]]) -> str:
+    """Markdown: hierarchical runs under the robust and the paper hop rule, side by side."""
+    out = ["| path | N | T robust (s) | T paper (s) | L robust (m) | L paper (m) | hop ok robust | "
+           "hop ok paper | lost / phantom (paper) | member loss |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for kind in KINDS:
+        for n in SIZES:
+            r = [x for x in robust if (x["kind"], x["n"], x["strategy"]) == (kind, n, "hierarchical")]
+            p = [x for x in paper if (x["kind"], x["n"], x["strategy"]) == (kind, n, "hierarchical")]
+            if not r or not p:
+                continue
+            lost = max(int(x["lost_leader_max"]) for x in p)
+            phantom = max(int(x["hop_phantom_steps"]) for x in p)
+            out.append(f"| {kind} | {n} | {_mean(r, 'travel_time_s'):.0f} | "
+                       f"{_mean(p, 'travel_time_s'):.0f} | "
+                       f"{_mean(r, 'travel_distance_m'):.0f} | {_mean(p, 'travel_distance_m'):.0f} | "
+                       f"{_mean(r, 'hop_correct_fraction'):.4f} | {_mean(p, 'hop_correct_fraction'):.4f} | "
+                       f"{lost} / {phantom} | {max(int(x['member_loss']) for x in r + p)} |")
+    return "\n".join(out)
+
+
+def _read(path: Path) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("overrides", nargs="?", default="{}")
@@ -88,12 +113,16 @@ def main() -> None:
     ap.add_argument("--jsonl", type=Path, default=None, help="also append every run's record here")
     ap.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     ap.add_argument("--strategies", nargs="+", default=list(STRATEGIES), choices=STRATEGIES)
-    ap.add_argument("--summary-only", type=Path, default=None, metavar="JSONL",
-                    help="print the table for the records in JSONL and exit")
+    ap.add_argument("--summary-only", type=Path, nargs="+", default=None, metavar="JSONL",
+                    help="print the table for the records in JSONL (one or more files) and exit")
+    ap.add_argument("--compare-rules", type=Path, nargs=2, default=None, metavar=("ROBUST", "PAPER"),
+                    help="print hierarchical runs of two JSONL files (robust, paper hop rule) and exit")
     args = ap.parse_args()
     if args.summary_only is not None:
-        lines = args.summary_only.read_text(encoding="utf-8").splitlines()
-        print(summary([json.loads(line) for line in lines if line.strip()]))
+        print(summary([row for f in args.summary_only for row in _read(f)]))
+        return
+    if args.compare_rules is not None:
+        print(rule_summary(_read(args.compare_rules[0]), _read(args.compare_rules[1])))
         return
     extra = json.loads(args.overrides)
     # Longest runs first, so the two workers finish together.

@@ -18,7 +18,10 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
+
+from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
+from netswarm.schema import NonNegativeFloat, PositiveFloat, Probability, Vector3, _Frozen
 
 __all__ = [
     "AdaptiveConfig",
@@ -53,14 +56,6 @@ class ScenarioError(ValueError):
     """A scenario that cannot be run; ``str()`` is one line naming the field and the rule."""
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-Probability = Annotated[float, Field(ge=0.0, le=1.0)]
-PositiveFloat = Annotated[float, Field(gt=0.0)]
-NonNegativeFloat = Annotated[float, Field(ge=0.0)]
-Vector3 = tuple[float, float, float]
 
 
 # --------------------------------------------------------------------------------------------- radio
@@ -421,7 +416,18 @@ class Scenario(_Frozen):
     adaptive: AdaptiveConfig = AdaptiveConfig()
     leader: LeaderConfig = LeaderConfig()
     faults: FaultsConfig = FaultsConfig()
+    obstacles: ObstaclesConfig = ObstaclesConfig()
     run: RunConfig = RunConfig()
+
+    def deployment_radius_m(self) -> float:
+        """Radius around ``path.source`` the initial swarm occupies (``world.deployment``'s disc/ball)."""
+        sw = self.swarm
+        spacing = sw.deploy_spacing_m or (self.motion.desired_distance_m if sw.deployment == "lattice"
+                                          else 0.8 * self.motion.desired_distance_m)
+        n = sw.n_robots
+        k = math.sqrt(n / math.pi) if sw.dimensions == 2 else (3.0 * n / (4.0 * math.pi)) ** (1.0 / 3.0)
+        # Lattice points fill the same density; one spacing more covers the outermost ring.
+        return spacing * (k + 1.0)
 
     @model_validator(mode="after")
     def _cross_fields(self) -> Scenario:
@@ -434,6 +440,11 @@ class Scenario(_Frozen):
             if bad:
                 raise ValueError(f"faults.failures.{k}.robots: ids must be < swarm.n_robots "
                                  f"({self.swarm.n_robots}), got {bad}")
+        if self.obstacles.shapes:
+            from netswarm.geometry.paths import build_path  # geometry imports config: import on use
+
+            check_obstacles(self.obstacles.shapes, self.path.source, self.deployment_radius_m(),
+                            destination=tuple(build_path(self.path).destination))
         if self.leader.leader_id is not None and self.leader.leader_id >= self.swarm.n_robots:
             raise ValueError(
                 f"leader.leader_id: must be < swarm.n_robots ({self.swarm.n_robots})")

@@ -113,6 +113,16 @@ class RunMetrics:
     lost_leader_final: int = 0
     hop_phantom_steps: int = 0
     hop_index_max: int = -1
+    # Obstacles and the temporary-leader election (§III-C; netswarm.obstacle_metrics). Runs without
+    # obstacles keep these values.
+    robots_inside_obstacle: int = 0
+    obstacle_clearance_min_m: float = math.nan
+    bypasses: int = 0
+    obstacle_efficiency: float = math.nan
+    election_claims: int = 0
+    election_competing_max: int = 0
+    election_converge_s: float = math.nan
+    election_return_s: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

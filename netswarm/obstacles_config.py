@@ -10,12 +10,10 @@ TOML::
     centre = [5000.0, 0.0, 0.0]
     radius_m = 300.0
 
-These models are meant to become ``Scenario.obstacles``; they use the same frozen base and one-line
-``field: rule`` messages as :mod:`netswarm.config`. :func:`check_obstacles` is the cross-field rule the
-scenario applies: no obstacle may cover the source (the swarm is deployed there) or contain the
-destination (no robot could arrive). Note for wiring: this module imports :mod:`netswarm.config`, so
-``config.py`` must import it only after ``_Frozen`` and the type aliases are defined, or the classes move
-into ``config.py`` verbatim.
+These models are ``Scenario.obstacles``; they use the frozen base of :mod:`netswarm.schema` and the
+one-line ``field: rule`` messages of :mod:`netswarm.config`. :func:`check_obstacles` is the cross-field
+rule the scenario applies: no obstacle may cover the source (the swarm is deployed there) or contain the
+destination (no robot could arrive).
 """
 
 from __future__ import annotations
@@ -27,8 +25,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from netswarm.config import NonNegativeFloat, PositiveFloat, Vector3, _Frozen
 from netswarm.geometry.obstacles import shape_from_config
+from netswarm.schema import NonNegativeFloat, PositiveFloat, Vector3, _Frozen
 
 __all__ = [
     "BoxObstacle",
@@ -122,7 +120,8 @@ class ObstaclesConfig(_Frozen):
     walks the boundary at ``standoff_m`` from the surface (default D, so U and V lie on the circle of
     radius R_obs + D of eq. (11)). ``rejoin_tolerance_m``: how close the leader's step must come to the
     path to count as reaching V. ``loop_radius_m`` (default 0.1 standoff): how close to U counts as
-    coming back to U. ``follow_plane``: see :class:`FollowPlane`.
+    coming back to U. ``follow_plane``: see :class:`FollowPlane`. ``release_after_m`` and
+    ``election_lease_s`` tune the temporary-leader election of leaderless swarms.
     """
 
     shapes: tuple[ObstacleConfig, ...] = ()
@@ -133,6 +132,11 @@ class ObstaclesConfig(_Frozen):
     rejoin_tolerance_m: PositiveFloat = 5.0
     loop_radius_m: PositiveFloat | None = None
     follow_plane: FollowPlane = FollowPlane.NORMAL
+    # Leaderless swarms (Algorithm 4.3): the temporary leader releases its election once it has travelled
+    # release_after_m past V (it cannot see when the last robot is round); followers give up an election
+    # whose leader's heartbeat has not advanced for election_lease_s (protocol.election).
+    release_after_m: NonNegativeFloat = 1_000.0
+    election_lease_s: PositiveFloat = 5.0
 
     @model_validator(mode="after")
     def _standoff_within_detection(self) -> ObstaclesConfig:

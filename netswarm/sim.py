@@ -20,17 +20,24 @@ from typing import Any
 
 import numpy as np
 import simpy
+from numpy.typing import NDArray
 
 from netswarm import __version__
 from netswarm.config import Scenario, Strategy
-from netswarm.control.follower import FollowerController
-from netswarm.control.motion import LeaderlessController
+from netswarm.control.avoidance import BoundaryEvent
+from netswarm.control.follower import FollowerController, RoleController
+from netswarm.control.motion import ControlOutput, LeaderlessController
+from netswarm.control.obstacle_motion import ObstacleMotion
+from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator
 from netswarm.metrics import MetricsAccumulator, RunMetrics, components, jain_index
+from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.obstacles_config import HandRule
+from netswarm.protocol.election import ElectionState, step_election
 from netswarm.protocol.hello import broadcast_hello
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
-from netswarm.protocol.neighbours import NeighbourTables
+from netswarm.protocol.neighbours import NeighbourTables, TableView
 from netswarm.radio.delay import build_delay_model
 from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
@@ -44,6 +51,9 @@ from netswarm.world.kinematics import integrate_motion
 from netswarm.world.state import WorldState
 
 __all__ = ["RunResult", "run"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 ProgressFn = Callable[[float, float], None]
 
@@ -124,6 +134,22 @@ class _Run:
             self.role[self.leader] = int(Role.LEADER)
             self.controller = FollowerController(scenario, self.path, self.leader, self.hop)
             self.hop_metrics = HopMetricsAccumulator(n, self.leader)
+        self.claim_leader = np.full(n, -1, dtype=np.int64)
+        self.claim_epoch = np.zeros(n, dtype=np.int64)
+        self.avoid: ObstacleMotion | None = None
+        self.election: ElectionState | None = None
+        self.obstacle_metrics: ObstacleMetricsAccumulator | None = None
+        if scenario.obstacles.shapes:
+            # §III-C: Table IV on top of the controller; a leaderless swarm elects temporary leaders.
+            obstacles = obstacles_from_config(scenario.obstacles.shapes)
+            self.avoid = ObstacleMotion(scenario, self.path, obstacles)
+            hand = scenario.obstacles.hand_rule
+            self.obstacle_metrics = ObstacleMetricsAccumulator(
+                obstacles, scenario.obstacles.detection_range_m,
+                None if hand is HandRule.SHORTER else hand is HandRule.LEFT, n)
+            if lc.strategy is Strategy.LEADERLESS:
+                self.election = ElectionState.empty(n)
+                self.controller = RoleController(scenario, self.path, self.hop)
         self.metrics = MetricsAccumulator(n, rc, rd)
         self.travelling = False
         self.travel_start_s = float("nan")
@@ -134,7 +160,7 @@ class _Run:
         self.end_s = 0.0
         self._step_count = 0
         self._advertised_step = -1
-        self._advertised: list[tuple[int, int, bool, int]] = []
+        self._advertised: list[tuple[int, int, bool, int, int, int]] = []
         self._gps_rng = streams.generator("faults.gps")
         self.travel_started = self.env.event()
         self.n_failed = 0
@@ -182,9 +208,62 @@ class _Run:
             # per step rather than indexing numpy arrays on every HELLO.
             self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
                                         self.controller.arrived.tolist(), self.leader_seq.tolist(),
+                                        self.claim_leader.tolist(), self.claim_epoch.tolist(),
                                         strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
+
+    # ------------------------------------------------------------------------------- obstacles
+    def _elect(self, now: float, view: TableView, believed: FloatArray) -> IntArray | None:
+        """Algorithm 4.3's election round (leaderless swarms); returns who walks boundaries this round."""
+        assert self.avoid is not None
+        if not self.travelling:
+            return None
+        e = self.election
+        if e is None:
+            return np.array([self.leader], dtype=np.int64)
+        alive = self.world.alive
+        ctrl = self.controller
+        assert isinstance(ctrl, RoleController)
+        was_leader = e.is_leader()
+        detects = self.avoid.encounters(believed, ctrl.next_waypoint, alive & ~ctrl.arrived)
+        bypassed = np.array([bool(was_leader[i]) and self.avoid.released(i) for i in range(self.n)])
+        res = step_election(
+            e, owner=view.owner, nb_claim_leader=view.claim_leader, nb_claim_epoch=view.claim_epoch,
+            nb_beat=view.leader_seq, nb_hop=view.hop_index, detects=detects, bypassed=bypassed,
+            alive=alive, now_s=now, lease_s=self.sc.obstacles.election_lease_s, max_index=self.n - 1)
+        leaders, in_election = e.is_leader(), e.epoch > 0
+        ctrl.is_leader[:] = leaders
+        ctrl.is_follower[:] = in_election & ~leaders
+        self.hop[:] = e.hop
+        self.claim_leader[:], self.claim_epoch[:], self.leader_seq[:] = e.advertised()
+        self.role[:] = np.where(leaders, int(Role.LEADER),
+                                np.where(in_election, int(Role.FOLLOWER), int(Role.LEADERLESS)))
+        self.role[~alive] = int(Role.FAILED)
+        for kind, robots in (("claim", res.claimed), ("yield", res.yielded), ("release", res.released),
+                             ("election_timeout", res.expired)):
+            for r in robots.tolist():
+                self.rec.on_run_event(now, kind, {"robot": r, "leader": int(e.leader[r]),
+                                                  "epoch": int(max(e.epoch[r], e.done[r]))})
+        assert self.obstacle_metrics is not None
+        self.obstacle_metrics.observe_election(
+            now, claimed=int(res.claimed.shape[0]), leaders_followed=e.leader, in_election=in_election,
+            alive=alive, released=bool(np.isin(res.released, np.flatnonzero(was_leader)).any()))
+        return np.flatnonzero(leaders)
+
+    def _avoid(self, now: float, out: ControlOutput, believed: FloatArray,
+               walkers: IntArray) -> ControlOutput:
+        """Table IV's motion: walkers go round obstacles, everyone is held off them."""
+        assert self.avoid is not None and self.obstacle_metrics is not None
+        out, events = self.avoid.adjust(out, believed, self.controller, walkers, self.world.alive)
+        for ev in events:
+            self.rec.on_run_event(now, f"walk_{ev.event}", {
+                "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point]})
+            if ev.event is BoundaryEvent.HIT:
+                self.obstacle_metrics.on_hit(ev.obstacle, ev.point, self.world.odometer_m)
+            elif ev.event is BoundaryEvent.RESUME:
+                self.obstacle_metrics.on_resume(ev.obstacle, ev.point, ev.along)
+        return out
 
     # ------------------------------------------------------------------------------- the step
     def step(self, now: float) -> bool:
@@ -207,7 +286,10 @@ class _Run:
         if self.hierarchy is not None:
             self.hierarchy.update(view, now)
         believed = world.believed_positions()
+        walkers = self._elect(now, view, believed) if self.avoid is not None else None
         out = self.controller.step(believed, view, travelling=self.travelling, active=world.alive)
+        if self.avoid is not None and walkers is not None:
+            out = self._avoid(now, out, believed, walkers)
         world.set_velocity(out.velocity)
         pairs = self.medium.refresh(world.pos, world.vel, world.alive, now)
         src, dst, dist = pairs.true_pairs(sc.radio.range_m)
@@ -221,6 +303,8 @@ class _Run:
                                       {"robot": r, "travel_time_s": now - self.travel_start_s})
 
         connected = True
+        if self.travelling and self.obstacle_metrics is not None:
+            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m)
         if self.travelling:
             d = np.take(world.pos, view.owner, axis=0) - np.take(world.pos, view.neighbour, axis=0)
             connected = self.metrics.observe(
@@ -304,6 +388,7 @@ class _Run:
             strategy=str(self.sc.leader.strategy),
             leader_id=self.leader,
             **(self.hop_metrics.finish() if self.hop_metrics is not None else {}),
+            **(self.obstacle_metrics.finish() if self.obstacle_metrics is not None else {}),
         )
         self.rec.on_run_event(self.end_s, "end", metrics.as_dict())
         return RunResult(self.sc, self.seed, metrics, ctr, wall_s, _events(self.env),

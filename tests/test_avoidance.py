@@ -169,6 +169,15 @@ def test_waypoint_inside_the_obstacle_is_skipped_after_coming_back_to_u():
     assert idx == 2
 
 
+def test_loop_is_detected_when_the_walk_started_closer_than_the_standoff():
+    # A temporary leader may take over already 100 m from the wall: its U is not on the walk's curve.
+    waypoints = np.array([[0.0, 0.0, 0.0], CENTRE, [5000.0, 0.0, 0.0]])
+    track, events, _ = _walk(CIRCLE, waypoints, BoundaryParams(rejoin=RejoinRule.SEGMENT),
+                             start=[1600.0, 0.0, 0.0])
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
+    assert CIRCLE.nearest(track).distance_m.min() > 99.0
+
+
 def test_path_rejoin_skips_every_waypoint_inside_without_looping():
     dense = np.stack([np.linspace(0.0, 5000.0, 26), np.zeros(26), np.zeros(26)], axis=1)  # every 200 m
     track, events, _ = _walk(CIRCLE, dense, BoundaryParams())

@@ -356,7 +356,10 @@ def _wait_for_rows(db: Path, proc: subprocess.Popen[bytes], at_least: int, timeo
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "netswarm.cli", "sweep", *args]
+    # Restore Python's Ctrl-C handler: a test run started in the background inherits SIGINT ignored.
+    code = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "from netswarm.cli import main; sys.exit(main(sys.argv[1:]))")
+    return [sys.executable, "-c", code, "sweep", *args]
 
 
 def test_sweep_killed_with_sigkill_loses_no_finished_row_and_rerun_completes(

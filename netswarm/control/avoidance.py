@@ -98,7 +98,7 @@ def project_to_free_cone(force: FloatArray, normals: FloatArray) -> FloatArray:
     return best
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SupportResult:
     """F_RS^1 per robot, the virtual support force (F_RS^1 - F_RS) and who was within D of an obstacle."""
 
@@ -177,7 +177,7 @@ class Free:
     mode: ClassVar[FollowMode] = FollowMode.FREE
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Following:
     """Walking the boundary of obstacle ``obstacle`` since the hit point U (arrays are never mutated).
 
@@ -207,7 +207,7 @@ BoundaryState = Free | Following
 FREE = Free()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BoundaryStep:
     """The new state; the direction to move in (unit; ``None``: use the ordinary controller); the next
     waypoint index to use; the event, with its point (U on HIT, V on RESUME, the position otherwise)."""

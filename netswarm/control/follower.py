@@ -41,42 +41,53 @@ from netswarm.geometry.paths import Path
 from netswarm.protocol.neighbours import TableView
 from netswarm.radio.packets import NO_HOP
 
-__all__ = ["FollowerController", "attraction_mask"]
+__all__ = ["FollowerController", "RoleController", "attraction_mask", "attraction_rows"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 
+def attraction_rows(owner: IntArray, neighbour_hop: IntArray, own_hop: IntArray,
+                    follower: BoolArray) -> BoolArray:
+    """Which table rows may attract their owner: eq. (7) for rows owned by a (hierarchical) follower —
+    advertised index known and strictly below the owner's own, any known index for an owner without one
+    — and every row (eq. (4)) for everyone else."""
+    mine = own_hop[owner]
+    lower = (neighbour_hop != NO_HOP) & ((mine == NO_HOP) | (neighbour_hop < mine))
+    return lower | ~follower[owner]
+
+
 def attraction_mask(owner: IntArray, neighbour_hop: IntArray, own_hop: IntArray, leader: int,
                     strategy: Strategy) -> BoolArray:
-    """Which table rows may attract their owner: the attraction set of eq. (7) (or eq. (4)).
+    """The attraction set of eq. (7) (or eq. (4)) for a swarm with one fixed ``leader``.
 
     The leader and egalitarian followers: every row. Hierarchical followers: rows whose advertised index
     is known and strictly below the owner's own; an owner without an index takes any known index.
     """
     if strategy is not Strategy.HIERARCHICAL:
         return np.ones(owner.shape[0], dtype=bool)
-    mine = own_hop[owner]
-    lower = (neighbour_hop != NO_HOP) & ((mine == NO_HOP) | (neighbour_hop < mine))
-    return lower | (owner == leader)
+    follower = np.ones(own_hop.shape[0], dtype=bool)
+    follower[leader] = False
+    return attraction_rows(owner, neighbour_hop, own_hop, follower)
 
 
-class FollowerController(LeaderlessController):
-    """Table II for the leader and Table III (or the egalitarian rule) for every follower, vectorised.
+class RoleController(LeaderlessController):
+    """Table II for robots that know the path, Table III for followers — roles may change every round.
 
-    ``hop_index`` is the array the hierarchy protocol updates in place; row i is robot i's own index.
+    ``is_leader``/``is_follower`` (per robot) and ``hop_index`` are arrays the caller owns and may update
+    between rounds: a fixed leader (§III-B) or a temporary one elected at an obstacle (Algorithm 4.3).
+    A robot that is neither runs Table II (leaderless). ``egalitarian`` followers take attraction from
+    every neighbour.
     """
 
-    def __init__(self, scenario: Scenario, path: Path, leader: int, hop_index: IntArray) -> None:
+    def __init__(self, scenario: Scenario, path: Path, hop_index: IntArray, *,
+                 egalitarian: bool = False) -> None:
         super().__init__(scenario, path)
-        if scenario.leader.strategy is Strategy.LEADERLESS:
-            raise ValueError("FollowerController needs leader.strategy hierarchical or egalitarian")
-        self.strategy = scenario.leader.strategy
-        self.leader = leader
         self.hop_index = hop_index
+        self.egalitarian = egalitarian
         self.is_leader = np.zeros(self.n, dtype=bool)
-        self.is_leader[leader] = True
+        self.is_follower = np.zeros(self.n, dtype=bool)
         # Followers do not know P: their waypoint index stays at its initial value and is never read.
         self.attracting: BoolArray = np.zeros(0, dtype=bool)
 
@@ -93,21 +104,21 @@ class FollowerController(LeaderlessController):
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
                                          spring_gain=m.spring_gain)
-        if travelling:
-            self.attracting = attraction_mask(view.owner, view.hop_index, self.hop_index, self.leader,
-                                              self.strategy)
+        if travelling and not self.egalitarian:
+            self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
         else:
             self.attracting = np.ones(view.size, dtype=bool)
         sum_a = sum_by_owner(view.owner, f_a_edge * self.attracting[:, None], n)
         sum_r = sum_by_owner(view.owner, f_r_edge, n)
 
+        guided = ~self.is_follower  # robots that know P: the leader and leaderless robots
         if self.cfg.adaptive.enabled and travelling:
             avr, sd, _ = neighbour_distance_stats(view.owner, dist, n)
             alpha, beta = update_ratios(avr, sd, self.alpha_ratio, self.beta_ratio, self.cfg.adaptive,
                                         rd, rc)
             self.alpha_ratio = alpha
-            # Table III adapts alpha only; beta_G/beta_T is the leader's alone (it alone has F_G).
-            self.beta_ratio = np.where(self.is_leader, beta, self.beta_ratio)
+            # Table III adapts alpha only; beta_G/beta_T belongs to robots with a guidance force.
+            self.beta_ratio = np.where(guided, beta, self.beta_ratio)
         alpha_a, alpha_r = weights_from_ratio(self.alpha_ratio)
         f_t = topology_force(sum_a, sum_r, alpha_a, alpha_r)
 
@@ -115,7 +126,7 @@ class FollowerController(LeaderlessController):
         f_rs = f_t.copy()
         newly = np.zeros(0, dtype=np.int64)
         if travelling:
-            lead = np.array([self.leader])
+            lead = np.flatnonzero(guided)
             self.next_waypoint[lead] = advance_waypoints(
                 believed[lead], self.next_waypoint[lead], wp, rule=m.waypoint_rule,
                 radius_m=m.waypoint_radius_m)
@@ -135,15 +146,33 @@ class FollowerController(LeaderlessController):
         return ControlOutput(vel, f_g, f_t, f_rs, newly)
 
     def _at_destination(self, believed: FloatArray) -> BoolArray:
-        # Only the leader knows where T is (rule 1); followers stop by rule 2 alone.
-        return super()._at_destination(believed) & self.is_leader
+        # Only robots that know the path can tell they are at T (rule 1); followers stop by rule 2.
+        return super()._at_destination(believed) & ~self.is_follower
 
     def _near_arrived(self, view: TableView, dist: FloatArray) -> BoolArray:
         # A follower closes on an arrived neighbour by the spring alone, whose pull vanishes at Rd: it
         # would approach Rd for ever and never be within it. So a follower stops within Th1 beyond
         # ``stop_distance_m`` — Table II's own tolerance for "at the desired distance".
-        slack = np.where(self.is_leader[view.owner], 0.0, self.cfg.adaptive.th1_m)
+        slack = np.where(self.is_follower[view.owner], self.cfg.adaptive.th1_m, 0.0)
         near = np.zeros(self.n, dtype=bool)
         close = view.arrived & (dist <= self.stop_distance_m + slack)
         near[view.owner[close]] = True
         return near
+
+
+class FollowerController(RoleController):
+    """Table II for the leader and Table III (or the egalitarian rule) for every follower, vectorised.
+
+    ``hop_index`` is the array the hierarchy protocol updates in place; row i is robot i's own index.
+    """
+
+    def __init__(self, scenario: Scenario, path: Path, leader: int, hop_index: IntArray) -> None:
+        if scenario.leader.strategy is Strategy.LEADERLESS:
+            raise ValueError("FollowerController needs leader.strategy hierarchical or egalitarian")
+        super().__init__(scenario, path, hop_index,
+                         egalitarian=scenario.leader.strategy is Strategy.EGALITARIAN)
+        self.strategy = scenario.leader.strategy
+        self.leader = leader
+        self.is_leader[leader] = True
+        self.is_follower[:] = True
+        self.is_follower[leader] = False

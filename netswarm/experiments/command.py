@@ -106,6 +106,8 @@ def _run(args: argparse.Namespace) -> int:
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
     keys = {s.key for s in specs}
     already = 0
+    if store_path.exists() and not store_path.is_file():
+        raise StoreError(f"--store: {store_path} exists and is not a file")
     if store_path.is_file():
         with Store(store_path) as peek:
             already = len(peek.finished_keys() & keys)

@@ -61,17 +61,21 @@ if TYPE_CHECKING:
     from netswarm.experiments.store import Store
 
 __all__ = [
+    "LOCAL_SCHEDULER",
     "RunFn",
     "RunSpec",
     "Sweep",
     "SweepFile",
     "SweepReport",
     "canonical_json",
+    "connect",
     "execute",
     "expand",
     "load_sweep",
     "parse_sweep",
     "run_one",
+    "runs_per_minute",
+    "submission_order",
 ]
 
 RunFn = Callable[[Mapping[str, Any], int], dict[str, Any]]
@@ -510,7 +514,13 @@ def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = N
                     store.put_failure(spec, status, _one_line(exc), "".join(
                         tb_mod.format_exception(type(exc), exc, exc.__traceback__)))
                 else:
-                    store.put_result(spec, result)
+                    if isinstance(result, Mapping):
+                        store.put_result(spec, result)
+                    else:  # a run function's bug, not the store's: record it like any failed run
+                        status = "failed"
+                        store.put_failure(spec, status, f"TypeError: run function returned "
+                                                        f"{type(result).__name__}, not a dict")
+                        result = None
                 fut.release()
                 setattr(report, status, getattr(report, status) + 1)
                 if on_result is not None:
@@ -524,4 +534,5 @@ def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = N
 
 
 def runs_per_minute(runs: int, wall_s: float) -> float:
+    """Throughput, as the summary and the benchmark report it."""
     return 60.0 * runs / wall_s if wall_s > 0 else math.nan

@@ -96,7 +96,9 @@ def _quadratic_interval(a: FloatArray, b: FloatArray, c: FloatArray) -> tuple[Fl
     return lo, hi
 
 
-@dataclass(frozen=True)
+# Shapes and results hold numpy arrays: a generated __eq__ would compare them element-wise and fail,
+# so they compare by identity (eq=False).
+@dataclass(frozen=True, eq=False)
 class Sphere:
     centre: FloatArray
     radius_m: float
@@ -116,7 +118,7 @@ class Sphere:
         return _quadratic_interval(a, b, c)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Cylinder:
     """A vertical cylinder; ``z_min_m = -inf, z_max_m = inf`` (the default) is the paper's circle."""
 
@@ -154,7 +156,7 @@ class Cylinder:
         return np.maximum(lo, z_lo), np.minimum(hi, z_hi)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Box:
     """A box of half extents ``half_m`` along its own axes, turned by ``yaw_rad`` about the vertical."""
 
@@ -214,7 +216,7 @@ def segment_entry(shape: Shape, start: FloatArray, end: FloatArray) -> FloatArra
     return np.where(hit, np.maximum(lo, 0.0), np.nan)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NearestObstacle:
     """Per query point: the nearest obstacle's index (-1 if there are none), signed distance, normal."""
 
@@ -223,7 +225,7 @@ class NearestObstacle:
     normal: FloatArray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SegmentHit:
     """Per segment: the first obstacle it touches (-1: none), the parameter t and the point (NaN: none)."""
 
@@ -236,7 +238,7 @@ class SegmentHit:
         return self.index >= 0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Obstacles:
     """The obstacles of a scenario, indexed 0..K-1 in configuration order."""
 

@@ -43,6 +43,9 @@ class TableView:
     arrived: BoolArray
     # Leader epoch behind each entry's hop index (robust hop rule); empty in hand-built views.
     leader_seq: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    # The temporary-leader claim behind each entry (protocol.election); empty in hand-built views.
+    claim_leader: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    claim_epoch: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def size(self) -> int:
@@ -98,6 +101,8 @@ class NeighbourTables:
         self._hop = np.full(cap, -1, dtype=np.int64)
         self._arrived = np.zeros(cap, dtype=bool)
         self._lseq = np.full(cap, -1, dtype=np.int64)
+        self._claim_leader = np.full(cap, -1, dtype=np.int64)
+        self._claim_epoch = np.zeros(cap, dtype=np.int64)
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
@@ -121,6 +126,8 @@ class NeighbourTables:
         self._hop = grown(self._hop, -1)
         self._arrived = grown(self._arrived, False)
         self._lseq = grown(self._lseq, -1)
+        self._claim_leader = grown(self._claim_leader, -1)
+        self._claim_epoch = grown(self._claim_epoch, 0)
         self._cap = cap
 
     def __len__(self) -> int:
@@ -194,6 +201,8 @@ class NeighbourTables:
         self._hop[sl] = f[:, 7].astype(np.int64)
         self._arrived[sl] = f[:, 8] != 0.0
         self._lseq[sl] = f[:, 9].astype(np.int64)
+        self._claim_leader[sl] = f[:, 10].astype(np.int64)
+        self._claim_epoch[sl] = f[:, 11].astype(np.int64)
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -260,5 +269,6 @@ class NeighbourTables:
             owner=self._owner[slots], neighbour=self._nbr[slots], position=self._pos[slots],
             heard_at_s=self._heard[slots], sent_at_s=self._sent[slots], seq=self._seq[slots],
             role=self._role[slots], hop_index=self._hop[slots], arrived=self._arrived[slots],
-            leader_seq=self._lseq[slots],
+            leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
+            claim_epoch=self._claim_epoch[slots],
         )

@@ -37,3 +37,7 @@ class Hello(NamedTuple):
     # The leader's epoch this robot's hop index derives from (protocol.hierarchy, robust rule); -1 when
     # none. Kept last so the table's column layout for the fields above never changes.
     leader_seq: int = -1
+    # The temporary-leader election this robot belongs to (protocol.election): the leader it follows
+    # (-1: none) and the election's epoch (> 0 active, -e: election e is over, 0: never in one).
+    claim_leader: int = -1
+    claim_epoch: int = 0

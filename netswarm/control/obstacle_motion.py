@@ -1,0 +1,139 @@
+"""Table IV in the control loop: who walks the boundary, who is held off the wall, who has an encounter.
+
+This layer runs after the Table II/III controller of a round and changes its output for robots near an
+obstacle, from each robot's believed position (its sensed obstacle placed in its own GPS frame):
+
+* **walkers** — the leader, or a temporary leader (Algorithm 4.1): while it follows a boundary
+  (:func:`control.avoidance.boundary_step`), its guidance force F_G points along the walk with the
+  magnitude cap of eq. (1) (``motion.guidance_cap_m``) and eq. (5) recombines it with its topology force;
+  the walk owns its waypoint index;
+* **everyone** within D (Algorithm 4.2's support force, Fig. 3(a)): the component of F_RS pushing into
+  the obstacle is cancelled, then eq. (6) gives the velocity;
+* **encounters** (the trigger of Algorithm 4.3): a robot has one when an obstacle within D blocks the
+  straight way to its next waypoint, or that waypoint lies within the standoff of it.
+
+Walk events (hit U, skip, resume at V) are returned for the run's log and the E_oa metric.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from netswarm.config import Scenario
+from netswarm.control.adaptive import weights_from_ratio
+from netswarm.control.avoidance import (
+    FREE,
+    BoundaryEvent,
+    BoundaryParams,
+    BoundaryState,
+    Following,
+    apply_support_force,
+    boundary_step,
+)
+from netswarm.control.forces import resultant_force, velocity_from_force
+from netswarm.control.motion import ControlOutput, LeaderlessController
+from netswarm.geometry.obstacles import Obstacles, segment_entry
+from netswarm.geometry.paths import Path
+
+__all__ = ["ObstacleMotion", "WalkEvent"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class WalkEvent:
+    robot: int
+    event: BoundaryEvent
+    obstacle: int
+    point: FloatArray
+    along: FloatArray  # unit direction of the path segment the walk rejoins (RESUME) or leaves (HIT)
+
+
+class ObstacleMotion:
+    """Per-run state of the boundary walks; see the module docstring for what a round changes."""
+
+    def __init__(self, scenario: Scenario, path: Path, obstacles: Obstacles) -> None:
+        self.cfg = scenario
+        self.path = path
+        self.obstacles = obstacles
+        self.params = BoundaryParams.from_config(scenario.obstacles, scenario.swarm.dimensions)
+        self.detection_range_m = scenario.obstacles.detection_range_m
+        self.walk: dict[int, BoundaryState] = {}
+        # Distance each walker has covered since its last resume (for the temporary leader's release).
+        self.since_resume_m: dict[int, float] = {}
+        self._last: dict[int, FloatArray] = {}
+
+    def following(self, robot: int) -> bool:
+        return isinstance(self.walk.get(robot, FREE), Following)
+
+    def encounters(self, believed: FloatArray, next_waypoint: IntArray, active: BoolArray) -> BoolArray:
+        """Robots whose way to their next waypoint an obstacle within D blocks (Algorithm 4.3's trigger)."""
+        out = np.zeros(believed.shape[0], dtype=bool)
+        near = self.obstacles.nearest(believed)
+        wp = self.path.waypoints
+        last = wp.shape[0] - 1
+        for i in np.flatnonzero(active & (near.distance_m <= self.detection_range_m)).tolist():
+            shape = self.obstacles.shapes[int(near.index[i])]
+            goal = wp[next_waypoint[i]]
+            blocked = not np.isnan(segment_entry(shape, believed[i], goal)[0])
+            if not blocked and next_waypoint[i] != last:
+                blocked = float(shape.query(goal)[0][0]) < self.params.standoff
+            out[i] = blocked
+        return out
+
+    def adjust(self, out: ControlOutput, believed: FloatArray, controller: LeaderlessController,
+               walkers: IntArray, active: BoolArray) -> tuple[ControlOutput, list[WalkEvent]]:
+        """Steer ``walkers`` round obstacles and hold every robot off them; returns the new output."""
+        m = self.cfg.motion
+        wp = self.path.waypoints
+        f_g, f_rs = out.f_guidance.copy(), out.f_resultant.copy()
+        events: list[WalkEvent] = []
+        walking = set(walkers.tolist())
+        for gone in [r for r in self.walk if r not in walking]:
+            del self.walk[gone]  # a temporary leader that released: its walk is over
+        for i in sorted(walking):
+            if not active[i] or controller.arrived[i]:
+                continue
+            state = self.walk.get(i, FREE)
+            nxt = state.target if isinstance(state, Following) else int(controller.next_waypoint[i])
+            step = boundary_step(state, believed[i], wp, nxt, self.obstacles, self.params)
+            self.walk[i] = step.state
+            controller.next_waypoint[i] = step.next_index
+            if i in self._last:
+                self.since_resume_m[i] = self.since_resume_m.get(i, 0.0) + float(
+                    np.linalg.norm(believed[i] - self._last[i]))
+            self._last[i] = believed[i].copy()
+            if step.event is not None and step.point is not None:
+                k = step.state.obstacle if isinstance(step.state, Following) else \
+                    int(self.obstacles.nearest(step.point).index[0])
+                seg_end = wp[min(step.next_index, wp.shape[0] - 1)]
+                seg_start = wp[max(step.next_index - 1, 0)]
+                along = seg_end - seg_start
+                along = along / max(float(np.linalg.norm(along)), 1e-12)
+                events.append(WalkEvent(i, step.event, k, step.point, along))
+                if step.event is BoundaryEvent.RESUME:
+                    self.since_resume_m[i] = 0.0
+                elif step.event is BoundaryEvent.HIT:
+                    self.since_resume_m.pop(i, None)
+            if step.direction is not None:
+                cap = m.guidance_cap_m if m.guidance_cap_m is not None else 100.0
+                f_g[i] = cap * step.direction
+                bg, bt = weights_from_ratio(controller.beta_ratio[i : i + 1])
+                f_rs[i] = resultant_force(f_g[i : i + 1], out.f_topology[i : i + 1], bg, bt)[0]
+        support = apply_support_force(f_rs, believed, self.obstacles, self.detection_range_m)
+        vel = velocity_from_force(support.force, m.v_max_mps, m.force_scale_m)
+        if self.cfg.swarm.dimensions == 2:
+            vel[:, 2] = 0.0
+        vel[controller.arrived | ~active] = 0.0
+        return ControlOutput(vel, f_g, out.f_topology, support.force, out.newly_arrived), events
+
+    def released(self, robot: int) -> bool:
+        """A temporary leader is done: its walk has resumed and it is ``release_after_m`` past V."""
+        covered = self.since_resume_m.get(robot)
+        return covered is not None and not self.following(robot) and \
+            covered >= self.cfg.obstacles.release_after_m

@@ -1,0 +1,135 @@
+"""Obstacle metrics (paper §IV-C, eqs. 10-11) and the election's protocol metrics (Algorithm 4.3).
+
+Safety, on true positions (only the metrics see ground truth):
+
+* ``robots_inside_obstacle`` — robots that were ever inside an obstacle at a control step (must be 0);
+* ``obstacle_clearance_min_m`` — the closest any robot came to an obstacle surface.
+
+Efficiency, eq. (10)-(11): E_oa = L_opt / L with L_opt = theta (R_obs + D). A bypass process "starts from
+the moment that at least one robot encounters an obstacle and ends when all robots bypass it": it starts
+at the (temporary) leader's hit point U, theta is the angle from U to its resume point V around the
+cylinder's axis in the direction of the hand rule, and it ends when every live robot is past V (beyond
+the plane through V across the path there). L is the mean distance the live robots travelled in between.
+``obstacle_efficiency`` is the mean over completed bypasses of cylinders; ``bypasses`` counts them.
+
+Election (leaderless swarms): ``election_claims`` (claims made), ``election_competing_max`` (most distinct
+temporary leaders followed at one round), ``election_converge_s`` (first claim until every live robot
+follows the same leader, mean over elections), ``election_return_s`` (the leader's release until every
+robot is leaderless again, mean).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from netswarm.geometry.obstacles import Cylinder, Obstacles, bypass_angle_rad, obstacle_avoidance_efficiency
+
+__all__ = ["ObstacleMetricsAccumulator"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass
+class _Bypass:
+    obstacle: int
+    u: FloatArray
+    odometer_start_m: FloatArray
+    v: FloatArray | None = None
+    along: FloatArray | None = None  # path direction at V
+
+
+@dataclass
+class ObstacleMetricsAccumulator:
+    """Fed once per control step (true state) and with the walk and election events."""
+
+    obstacles: Obstacles
+    detection_range_m: float
+    counterclockwise: bool | None
+    n_robots: int
+    inside_ever: BoolArray = field(init=False)
+    clearance_min_m: float = math.inf
+    open: list[_Bypass] = field(default_factory=list)
+    efficiencies: list[float] = field(default_factory=list)
+    claims: int = 0
+    competing_max: int = 0
+    converge_s: list[float] = field(default_factory=list)
+    return_s: list[float] = field(default_factory=list)
+    _first_claim_s: float = math.nan
+    _release_s: float = math.nan
+
+    def __post_init__(self) -> None:
+        self.inside_ever = np.zeros(self.n_robots, dtype=bool)
+
+    # ------------------------------------------------------------------------------ walk events
+    def on_hit(self, obstacle: int, u: FloatArray, odometer_m: FloatArray) -> None:
+        if not any(b.obstacle == obstacle for b in self.open):
+            self.open.append(_Bypass(obstacle, np.array(u, dtype=float), odometer_m.copy()))
+
+    def on_resume(self, obstacle: int, v: FloatArray, along: FloatArray) -> None:
+        for b in self.open:
+            if b.obstacle == obstacle and b.v is None:
+                b.v, b.along = np.array(v, dtype=float), np.array(along, dtype=float)
+
+    # ------------------------------------------------------------------------------ per step
+    def observe(self, true_pos: FloatArray, alive: BoolArray, odometer_m: FloatArray) -> None:
+        near = self.obstacles.nearest(true_pos)
+        d = near.distance_m[alive]
+        if d.shape[0]:
+            self.clearance_min_m = min(self.clearance_min_m, float(d.min()))
+        self.inside_ever |= (near.distance_m < 0.0) & alive
+        done: list[_Bypass] = []
+        for b in self.open:
+            if b.v is None or b.along is None:
+                continue
+            past = ((true_pos[alive] - b.v) @ b.along) >= 0.0
+            if past.all():
+                done.append(b)
+                shape = self.obstacles.shapes[b.obstacle]
+                travel = float(np.mean((odometer_m - b.odometer_start_m)[alive]))
+                if isinstance(shape, Cylinder) and travel > 0.0:
+                    theta = bypass_angle_rad(shape.centre, b.u, b.v, counterclockwise=self.counterclockwise)
+                    self.efficiencies.append(obstacle_avoidance_efficiency(
+                        shape.radius_m, self.detection_range_m, theta, travel))
+        self.open = [b for b in self.open if b not in done]
+
+    def observe_election(self, t_s: float, *, claimed: int, leaders_followed: IntArray,
+                         in_election: BoolArray, alive: BoolArray, released: bool) -> None:
+        """One election round: claims made, the leader each live robot follows (-1: none)."""
+        self.claims += claimed
+        if claimed and math.isnan(self._first_claim_s):
+            self._first_claim_s = t_s
+        live = leaders_followed[alive & in_election]
+        distinct = np.unique(live)
+        self.competing_max = max(self.competing_max, int(distinct.shape[0]))
+        if not math.isnan(self._first_claim_s) and bool((alive <= in_election).all()) and \
+                distinct.shape[0] == 1:
+            self.converge_s.append(t_s - self._first_claim_s)
+            self._first_claim_s = math.nan
+        if released and math.isnan(self._release_s):
+            self._release_s = t_s
+        if not math.isnan(self._release_s) and not bool((in_election & alive).any()):
+            self.return_s.append(t_s - self._release_s)
+            self._release_s = math.nan
+
+    # ------------------------------------------------------------------------------ results
+    def finish(self) -> dict[str, Any]:
+        def mean(xs: list[float]) -> float:
+            return float(np.mean(xs)) if xs else math.nan
+
+        return {
+            "robots_inside_obstacle": int(self.inside_ever.sum()),
+            "obstacle_clearance_min_m": self.clearance_min_m,
+            "bypasses": len(self.efficiencies),
+            "obstacle_efficiency": mean(self.efficiencies),
+            "election_claims": self.claims,
+            "election_competing_max": self.competing_max,
+            "election_converge_s": mean(self.converge_s),
+            "election_return_s": mean(self.return_s),
+        }

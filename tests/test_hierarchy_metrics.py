@@ -1,0 +1,56 @@
+"""Tests for netswarm.hierarchy_metrics: believed hop indices against the true Rc-graph."""
+
+from __future__ import annotations
+
+import math
+
+import networkx as nx
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netswarm.hierarchy_metrics import HopMetricsAccumulator, true_hop_distances
+from netswarm.radio.packets import NO_HOP
+
+
+def _both_ways(edges: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    pairs = sorted(set(edges) | {(b, a) for a, b in edges})
+    arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    return arr[:, 0], arr[:, 1]
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 15), p=st.floats(0.0, 0.5), seed=st.integers(0, 10_000))
+def test_true_hop_distances_match_networkx_bfs(n, p, seed):
+    graph = nx.gnp_random_graph(n, p, seed=seed)
+    src, dst = _both_ways(list(graph.edges))
+    got = true_hop_distances(n, src, dst, np.ones(n, dtype=bool), 0)
+    want = nx.single_source_shortest_path_length(graph, 0)
+    np.testing.assert_array_equal(got, [want.get(i, NO_HOP) for i in range(n)])
+
+
+def test_dead_robots_carry_no_route():
+    src, dst = _both_ways([(0, 1), (1, 2)])
+    alive = np.array([True, False, True])
+    np.testing.assert_array_equal(true_hop_distances(3, src, dst, alive, 0), [0, NO_HOP, NO_HOP])
+
+
+def test_accumulator_scores_correctness_settling_loss_and_phantoms():
+    src, dst = _both_ways([(0, 1), (1, 2)])
+    alive = np.ones(4, dtype=bool)  # robot 3 is cut off from the leader
+    acc = HopMetricsAccumulator(4, leader=0)
+    acc.observe(0.0, np.array([0, NO_HOP, NO_HOP, NO_HOP]), alive, src, dst, travelling=False)
+    acc.observe(0.5, np.array([0, 1, 2, NO_HOP]), alive, src, dst, travelling=True)
+    acc.observe(1.0, np.array([0, 1, 2, 3]), alive, src, dst, travelling=True)  # 3 claims a route
+    out = acc.finish()
+    assert out["hop_settle_s"] == 0.5
+    assert out["hop_correct_fraction"] == 5 / 6
+    assert out["lost_leader_max"] == 1 and out["lost_leader_final"] == 0
+    assert out["hop_phantom_steps"] == 1
+    assert out["hop_index_max"] == 3
+
+
+def test_accumulator_without_travel_has_no_correctness_fraction():
+    acc = HopMetricsAccumulator(2, leader=0)
+    assert math.isnan(acc.finish()["hop_correct_fraction"])
+    assert math.isnan(acc.finish()["hop_settle_s"])
