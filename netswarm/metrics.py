@@ -22,7 +22,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "jain_index"]
+from netswarm.radio.medium import ChannelCounters
+
+__all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "fold_run", "jain_index"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -212,3 +214,44 @@ class MetricsAccumulator:
             control_steps=self.steps,
             **fields,
         )
+
+
+def fold_run(acc: MetricsAccumulator, *, n_robots: int, path_length_m: float, init_time_s: float,
+             init_biconnected: bool, alive: BoolArray, src: IntArray, dst: IntArray,
+             odometer_m: FloatArray, arrival_s: FloatArray, counters: ChannelCounters, sim_time_s: float,
+             timed_out: bool, **extra: Any) -> RunMetrics:
+    """A run's :class:`RunMetrics` from its accumulator and its final state — the one folding shared by
+    the simulation and the log reader, so that both give the same numbers.
+
+    ``src``/``dst`` are the true Rc-links at the end (member loss: live robots outside the largest
+    component); ``arrival_s`` holds each robot's arrival on the travel clock (NaN: not arrived).
+    """
+    _, labels = components(n_robots, src, dst, alive)
+    alive_labels = labels[alive]
+    member_loss = 0
+    if alive_labels.shape[0]:
+        member_loss = int(alive_labels.shape[0] - np.bincount(alive_labels).max())
+    arrived = ~np.isnan(arrival_s) & alive
+    dist = odometer_m[alive]
+    mean_dist = float(dist.mean()) if dist.shape[0] else math.nan
+    return acc.finish(
+        n_robots=n_robots,
+        path_length_m=path_length_m,
+        init_time_s=init_time_s,
+        init_biconnected=init_biconnected,
+        arrived_fraction=float(arrived.sum() / max(1, int(alive.sum()))),
+        travel_time_s=float(np.mean(arrival_s[arrived])) if arrived.any() else math.nan,
+        completion_time_s=float(np.max(arrival_s[arrived])) if arrived.any() else math.nan,
+        travel_distance_m=mean_dist,
+        travel_efficiency=path_length_m / mean_dist if mean_dist > 0 else math.nan,
+        travel_variance_index=jain_index(dist),
+        member_loss=member_loss,
+        packets_sent=counters.sent,
+        packet_delivery_ratio=counters.delivery_ratio,
+        latency_mean_s=counters.mean_latency_s,
+        latency_max_s=counters.latency_max_s,
+        sim_time_s=sim_time_s,
+        timed_out=timed_out,
+        **extra,
+    )
+

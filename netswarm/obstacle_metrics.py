@@ -9,13 +9,14 @@ Efficiency, eq. (10)-(11): E_oa = L_opt / L with L_opt = theta (R_obs + D). A by
 the moment that at least one robot encounters an obstacle and ends when all robots bypass it": it starts
 at the (temporary) leader's hit point U, theta is the angle from U to its resume point V around the
 cylinder's axis in the direction of the hand rule, and it ends when every live robot is past V (beyond
-the plane through V across the path there). L is the mean distance the live robots travelled in between.
-``obstacle_efficiency`` is the mean over completed bypasses of cylinders; ``bypasses`` counts them.
+the plane through V across the path there) or has arrived. L is the mean distance the live robots
+travelled in between. ``obstacle_efficiency`` is the mean over completed bypasses of cylinders;
+``bypasses`` counts them.
 
-Election (leaderless swarms): ``election_claims`` (claims made), ``election_competing_max`` (most distinct
-temporary leaders followed at one round), ``election_converge_s`` (first claim until every live robot
-follows the same leader, mean over elections), ``election_return_s`` (the leader's release until every
-robot is leaderless again, mean).
+Election (leaderless swarms), from the robots' roles: ``election_claims`` (claims made),
+``election_competing_max`` (most robots acting as temporary leader at one round), ``election_converge_s``
+(first claim until one leader remains and every live robot is in the election, mean over elections),
+``election_return_s`` (the leader's release until every robot is leaderless again, mean).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.geometry.obstacles import Cylinder, Obstacles, bypass_angle_rad, obstacle_avoidance_efficiency
+from netswarm.radio.packets import Role
 
 __all__ = ["ObstacleMetricsAccumulator"]
 
@@ -78,7 +80,8 @@ class ObstacleMetricsAccumulator:
                 b.v, b.along = np.array(v, dtype=float), np.array(along, dtype=float)
 
     # ------------------------------------------------------------------------------ per step
-    def observe(self, true_pos: FloatArray, alive: BoolArray, odometer_m: FloatArray) -> None:
+    def observe(self, true_pos: FloatArray, alive: BoolArray, odometer_m: FloatArray,
+                arrived: BoolArray) -> None:
         near = self.obstacles.nearest(true_pos)
         d = near.distance_m[alive]
         if d.shape[0]:
@@ -88,8 +91,9 @@ class ObstacleMetricsAccumulator:
         for b in self.open:
             if b.v is None or b.along is None:
                 continue
-            past = ((true_pos[alive] - b.v) @ b.along) >= 0.0
-            if past.all():
+            # A robot that has stopped at the destination has bypassed the obstacle too.
+            past = (((true_pos - b.v) @ b.along) >= 0.0) | arrived
+            if past[alive].all():
                 done.append(b)
                 shape = self.obstacles.shapes[b.obstacle]
                 travel = float(np.mean((odometer_m - b.odometer_start_m)[alive]))
@@ -99,22 +103,23 @@ class ObstacleMetricsAccumulator:
                         shape.radius_m, self.detection_range_m, theta, travel))
         self.open = [b for b in self.open if b not in done]
 
-    def observe_election(self, t_s: float, *, claimed: int, leaders_followed: IntArray,
-                         in_election: BoolArray, alive: BoolArray, released: bool) -> None:
-        """One election round: claims made, the leader each live robot follows (-1: none)."""
+    def observe_election(self, t_s: float, *, claimed: int, role: IntArray, alive: BoolArray,
+                         released: bool) -> None:
+        """One election round, from what every robot's role says (so a log reader can replay it):
+        ``claimed`` claims were made, ``released`` whether a temporary leader released its election."""
         self.claims += claimed
         if claimed and math.isnan(self._first_claim_s):
             self._first_claim_s = t_s
-        live = leaders_followed[alive & in_election]
-        distinct = np.unique(live)
-        self.competing_max = max(self.competing_max, int(distinct.shape[0]))
-        if not math.isnan(self._first_claim_s) and bool((alive <= in_election).all()) and \
-                distinct.shape[0] == 1:
+        live = role[alive]
+        leaders = int(np.count_nonzero(live == int(Role.LEADER)))
+        in_election = (live == int(Role.LEADER)) | (live == int(Role.FOLLOWER))
+        self.competing_max = max(self.competing_max, leaders)
+        if not math.isnan(self._first_claim_s) and leaders == 1 and bool(in_election.all()):
             self.converge_s.append(t_s - self._first_claim_s)
             self._first_claim_s = math.nan
         if released and math.isnan(self._release_s):
             self._release_s = t_s
-        if not math.isnan(self._release_s) and not bool((in_election & alive).any()):
+        if not math.isnan(self._release_s) and not bool(in_election.any()):
             self.return_s.append(t_s - self._release_s)
             self._release_s = math.nan
 

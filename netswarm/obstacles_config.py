@@ -137,6 +137,8 @@ class ObstaclesConfig(_Frozen):
     # whose leader's heartbeat has not advanced for election_lease_s (protocol.election).
     release_after_m: NonNegativeFloat = 1_000.0
     election_lease_s: PositiveFloat = 5.0
+    # A robot that has just left an election starts no new one for this long (control.obstacle_motion).
+    claim_holdoff_s: NonNegativeFloat = 120.0
 
     @model_validator(mode="after")
     def _standoff_within_detection(self) -> ObstaclesConfig:

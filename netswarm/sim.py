@@ -31,7 +31,7 @@ from netswarm.control.obstacle_motion import ObstacleMotion
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator
-from netswarm.metrics import MetricsAccumulator, RunMetrics, components, jain_index
+from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
 from netswarm.obstacles_config import HandRule
 from netswarm.protocol.election import ElectionState, step_election
@@ -226,13 +226,15 @@ class _Run:
         ctrl = self.controller
         assert isinstance(ctrl, RoleController)
         was_leader = e.is_leader()
-        detects = self.avoid.encounters(believed, ctrl.next_waypoint, alive & ~ctrl.arrived)
+        detects = self.avoid.encounters(believed, ctrl.next_waypoint, alive & ~ctrl.arrived, now)
         bypassed = np.array([bool(was_leader[i]) and self.avoid.released(i) for i in range(self.n)])
         res = step_election(
             e, owner=view.owner, nb_claim_leader=view.claim_leader, nb_claim_epoch=view.claim_epoch,
             nb_beat=view.leader_seq, nb_hop=view.hop_index, detects=detects, bypassed=bypassed,
             alive=alive, now_s=now, lease_s=self.sc.obstacles.election_lease_s, max_index=self.n - 1)
         leaders, in_election = e.is_leader(), e.epoch > 0
+        self.avoid.note_led(believed, in_election)
+        self.avoid.hold_off(np.concatenate((res.released, res.expired)), now)
         ctrl.is_leader[:] = leaders
         ctrl.is_follower[:] = in_election & ~leaders
         self.hop[:] = e.hop
@@ -244,11 +246,12 @@ class _Run:
                              ("election_timeout", res.expired)):
             for r in robots.tolist():
                 self.rec.on_run_event(now, kind, {"robot": r, "leader": int(e.leader[r]),
-                                                  "epoch": int(max(e.epoch[r], e.done[r]))})
+                                                  "epoch": int(max(e.epoch[r], e.done[r])),
+                                                  "was_leader": bool(was_leader[r])})
         assert self.obstacle_metrics is not None
         self.obstacle_metrics.observe_election(
-            now, claimed=int(res.claimed.shape[0]), leaders_followed=e.leader, in_election=in_election,
-            alive=alive, released=bool(np.isin(res.released, np.flatnonzero(was_leader)).any()))
+            now, claimed=int(res.claimed.shape[0]), role=self.role, alive=alive,
+            released=bool(was_leader[res.released].any()))
         return np.flatnonzero(leaders)
 
     def _avoid(self, now: float, out: ControlOutput, believed: FloatArray,
@@ -258,7 +261,8 @@ class _Run:
         out, events = self.avoid.adjust(out, believed, self.controller, walkers, self.world.alive)
         for ev in events:
             self.rec.on_run_event(now, f"walk_{ev.event}", {
-                "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point]})
+                "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point],
+                "along": [float(v) for v in ev.along]})
             if ev.event is BoundaryEvent.HIT:
                 self.obstacle_metrics.on_hit(ev.obstacle, ev.point, self.world.odometer_m)
             elif ev.event is BoundaryEvent.RESUME:
@@ -304,7 +308,7 @@ class _Run:
 
         connected = True
         if self.travelling and self.obstacle_metrics is not None:
-            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m)
+            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived)
         if self.travelling:
             d = np.take(world.pos, view.owner, axis=0) - np.take(world.pos, view.neighbour, axis=0)
             connected = self.metrics.observe(
@@ -357,36 +361,14 @@ class _Run:
         pairs = self.medium.pairs
         assert pairs is not None
         src, dst, _ = pairs.true_pairs(self.sc.radio.range_m)
-        _, labels = components(self.n, src, dst, alive)
-        alive_labels = labels[alive]
-        member_loss = 0
-        if alive_labels.shape[0]:
-            member_loss = int(alive_labels.shape[0] - np.bincount(alive_labels).max())
-        arrived = ~np.isnan(self.arrival_s) & alive
-        dist = world.odometer_m[alive]
-        mean_dist = float(dist.mean()) if dist.shape[0] else float("nan")
         ctr = self.medium.counters
-        metrics = self.metrics.finish(
-            n_robots=self.n,
-            path_length_m=self.path.length_m,
-            init_time_s=self.travel_start_s,
-            init_biconnected=self.init_biconnected,
-            arrived_fraction=float(arrived.sum() / max(1, int(alive.sum()))),
-            travel_time_s=float(np.mean(self.arrival_s[arrived])) if arrived.any() else float("nan"),
-            completion_time_s=float(np.max(self.arrival_s[arrived])) if arrived.any() else float("nan"),
-            travel_distance_m=mean_dist,
-            travel_efficiency=self.path.length_m / mean_dist if mean_dist > 0 else float("nan"),
-            travel_variance_index=jain_index(dist),
-            member_loss=member_loss,
-            packets_sent=ctr.sent,
-            packet_delivery_ratio=ctr.delivery_ratio,
-            latency_mean_s=ctr.mean_latency_s,
-            latency_max_s=ctr.latency_max_s,
+        metrics = fold_run(
+            self.metrics, n_robots=self.n, path_length_m=self.path.length_m,
+            init_time_s=self.travel_start_s, init_biconnected=self.init_biconnected, alive=alive,
+            src=src, dst=dst, odometer_m=world.odometer_m, arrival_s=self.arrival_s, counters=ctr,
             # The last control step, not env.now: HELLO processes wake once more before they stop.
-            sim_time_s=self.end_s,
-            timed_out=self.timed_out,
-            strategy=str(self.sc.leader.strategy),
-            leader_id=self.leader,
+            sim_time_s=self.end_s, timed_out=self.timed_out,
+            strategy=str(self.sc.leader.strategy), leader_id=self.leader,
             **(self.hop_metrics.finish() if self.hop_metrics is not None else {}),
             **(self.obstacle_metrics.finish() if self.obstacle_metrics is not None else {}),
         )

@@ -22,6 +22,16 @@ CASES: dict[str, dict[str, dict[str, Any]]] = {
                             "latency": {"kind": "exponential", "base_s": 0.005, "mean_s": 0.02}}},
     "hierarchical": {"leader": {"strategy": "hierarchical"}},
     "timed_out": {"run": {"max_time_s": 40.0}},
+    "obstacle_election": {"obstacles": {"shapes": [{"kind": "cylinder", "centre": [1000.0, 0.0, 0.0],
+                                                    "radius_m": 150.0}]}},
+    "obstacle_leader": {"leader": {"strategy": "hierarchical"},
+                        "obstacles": {"shapes": [{"kind": "cylinder", "centre": [1000.0, 0.0, 0.0],
+                                                  "radius_m": 150.0}]}},
+    "faults": {"faults": {"gps": {"kind": "uniform", "max_m": 5.0},
+                          "failures": [{"at_s": 20.0, "count": 1}],
+                          "loss_bursts": [{"start_s": 5.0, "end_s": 15.0, "p": 0.5}],
+                          "jammed": [{"centre": [500.0, 0.0, 0.0], "radius_m": 200.0, "start_s": 10.0,
+                                      "end_s": 40.0}]}},
 }
 
 

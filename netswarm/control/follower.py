@@ -88,7 +88,9 @@ class RoleController(LeaderlessController):
         self.egalitarian = egalitarian
         self.is_leader = np.zeros(self.n, dtype=bool)
         self.is_follower = np.zeros(self.n, dtype=bool)
-        # Followers do not know P: their waypoint index stays at its initial value and is never read.
+        # Robots that know P keep their waypoint index current even while they follow (a leaderless
+        # swarm following a temporary leader); a follower of §III-B knows nothing of P.
+        self.knows_path = np.ones(self.n, dtype=bool)
         self.attracting: BoolArray = np.zeros(0, dtype=bool)
 
     def step(self, believed: FloatArray, view: TableView, *, travelling: bool,
@@ -126,10 +128,11 @@ class RoleController(LeaderlessController):
         f_rs = f_t.copy()
         newly = np.zeros(0, dtype=np.int64)
         if travelling:
-            lead = np.flatnonzero(guided)
-            self.next_waypoint[lead] = advance_waypoints(
-                believed[lead], self.next_waypoint[lead], wp, rule=m.waypoint_rule,
+            know = np.flatnonzero(self.knows_path)
+            self.next_waypoint[know] = advance_waypoints(
+                believed[know], self.next_waypoint[know], wp, rule=m.waypoint_rule,
                 radius_m=m.waypoint_radius_m)
+            lead = np.flatnonzero(guided)
             nxt = self.next_waypoint[lead]
             if m.lateral_gain >= 1.0:
                 f_g[lead] = guidance_force(believed[lead], wp[nxt], m.guidance_cap_m)
@@ -176,3 +179,6 @@ class FollowerController(RoleController):
         self.is_leader[leader] = True
         self.is_follower[:] = True
         self.is_follower[leader] = False
+        # Followers do not know P: their waypoint index stays at its initial value and is never read.
+        self.knows_path[:] = False
+        self.knows_path[leader] = True

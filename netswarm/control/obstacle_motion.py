@@ -10,7 +10,9 @@ obstacle, from each robot's believed position (its sensed obstacle placed in its
 * **everyone** within D (Algorithm 4.2's support force, Fig. 3(a)): the component of F_RS pushing into
   the obstacle is cancelled, then eq. (6) gives the velocity;
 * **encounters** (the trigger of Algorithm 4.3): a robot has one when an obstacle within D blocks the
-  straight way to its next waypoint, or that waypoint lies within the standoff of it.
+  way to its next waypoint (the walker's own test) — unless it has already been led round that
+  obstacle, or left an election less than ``claim_holdoff_s`` ago (a robot still beside the obstacle
+  when the election ends must not start another one for it: the support force carries it past).
 
 Walk events (hit U, skip, resume at V) are returned for the run's log and the E_oa metric.
 """
@@ -64,6 +66,9 @@ class ObstacleMotion:
         self.params = BoundaryParams.from_config(scenario.obstacles, scenario.swarm.dimensions)
         self.detection_range_m = scenario.obstacles.detection_range_m
         self.walk: dict[int, BoundaryState] = {}
+        # led_round[i, k]: robot i has gone round obstacle k under a temporary leader.
+        self.led_round = np.zeros((scenario.swarm.n_robots, len(obstacles)), dtype=bool)
+        self.holdoff_until_s = np.full(scenario.swarm.n_robots, -np.inf)
         # Distance each walker has covered since its last resume (for the temporary leader's release).
         self.since_resume_m: dict[int, float] = {}
         self._last: dict[int, FloatArray] = {}
@@ -71,20 +76,39 @@ class ObstacleMotion:
     def following(self, robot: int) -> bool:
         return isinstance(self.walk.get(robot, FREE), Following)
 
-    def encounters(self, believed: FloatArray, next_waypoint: IntArray, active: BoolArray) -> BoolArray:
-        """Robots whose way to their next waypoint an obstacle within D blocks (Algorithm 4.3's trigger)."""
+    def hold_off(self, robots: IntArray, now_s: float) -> None:
+        """``robots`` just left an election: they start no new one for ``claim_holdoff_s``, while the
+        support force carries the last of them past the obstacle the temporary leader went round."""
+        self.holdoff_until_s[robots] = now_s + self.cfg.obstacles.claim_holdoff_s
+
+    def encounters(self, believed: FloatArray, next_waypoint: IntArray, active: BoolArray,
+                   now_s: float) -> BoolArray:
+        """Robots with an obstacle within D that blocks the way to their next waypoint (the trigger of
+        Algorithm 4.3): the straight way runs into it, or the waypoint lies within the standoff."""
         out = np.zeros(believed.shape[0], dtype=bool)
         near = self.obstacles.nearest(believed)
         wp = self.path.waypoints
         last = wp.shape[0] - 1
-        for i in np.flatnonzero(active & (near.distance_m <= self.detection_range_m)).tolist():
-            shape = self.obstacles.shapes[int(near.index[i])]
-            goal = wp[next_waypoint[i]]
+        ready = active & (near.distance_m <= self.detection_range_m) & (self.holdoff_until_s <= now_s)
+        for i in np.flatnonzero(ready).tolist():
+            k = int(near.index[i])
+            if self.led_round[i, k]:
+                continue  # it has been led round this obstacle already: no new election for it
+            shape, goal = self.obstacles.shapes[k], wp[next_waypoint[i]]
             blocked = not np.isnan(segment_entry(shape, believed[i], goal)[0])
             if not blocked and next_waypoint[i] != last:
+                # A waypoint within the standoff is as blocked as one behind the wall: the support
+                # force would hold the robot at D from it for ever.
                 blocked = float(shape.query(goal)[0][0]) < self.params.standoff
             out[i] = blocked
         return out
+
+    def note_led(self, believed: FloatArray, in_election: BoolArray) -> None:
+        """Robots following a temporary leader remember every obstacle they sense on the way round."""
+        if not in_election.any():
+            return
+        dist, _ = self.obstacles.query_all(believed[in_election])
+        self.led_round[in_election] |= dist <= self.detection_range_m
 
     def adjust(self, out: ControlOutput, believed: FloatArray, controller: LeaderlessController,
                walkers: IntArray, active: BoolArray) -> tuple[ControlOutput, list[WalkEvent]]:

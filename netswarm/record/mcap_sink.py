@@ -48,8 +48,7 @@ from netswarm import __version__
 from netswarm.config import Scenario
 from netswarm.geometry.paths import build_path
 from netswarm.protocol.neighbours import TableChanges
-from netswarm.radio.medium import LossReason, MediumObserver
-from netswarm.radio.packets import Hello
+from netswarm.radio.medium import MediumObserver
 from netswarm.record.errors import RecordingError
 from netswarm.record.pbwire import enc_bool, enc_double, enc_packed, enc_varint_field
 from netswarm.record.recorder import StepSnapshot
@@ -77,10 +76,6 @@ STATIC_RESEND_S = 30.0  # sim seconds between resends of the path and source/des
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-_LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECEIVER_FAILED: 2}
-assert tuple(sorted(_LOSS_CODE, key=_LOSS_CODE.__getitem__)) == LOSS_REASONS
-_HELLO_WIDTH = len(Hello._fields)
-_H = {name: i for i, name in enumerate(Hello._fields)}
 
 
 def to_ns(t_s: float) -> int:

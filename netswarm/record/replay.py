@@ -25,8 +25,11 @@ from mcap.reader import make_reader
 from numpy.typing import NDArray
 
 from netswarm.config import Scenario, Strategy, parse_scenario
+from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
-from netswarm.metrics import MetricsAccumulator, RunMetrics, components, jain_index
+from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
+from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.obstacles_config import HandRule
 from netswarm.radio.medium import ChannelCounters, candidate_pairs
 from netswarm.radio.packets import Role
 from netswarm.record.errors import LogError
@@ -136,13 +139,15 @@ class _Channel:
         reason = p["loss_reason"]
         lost_channel = int(np.count_nonzero(reason == 1))
         lost_failed = int(np.count_nonzero(reason == 2))
+        lost_jammed = int(np.count_nonzero(reason == 3))
         c.near_out_of_range += int(np.count_nonzero(reason == 0))
         counts = p["hello_delivered"].astype(np.int64)
         lat = p["delivery_latency_s"]
         c.delivered += int(lat.shape[0])
         c.lost_channel += lost_channel
         c.lost_receiver_failed += lost_failed
-        c.in_range += int(lat.shape[0]) + lost_channel + lost_failed
+        c.lost_jammed += lost_jammed
+        c.in_range += int(lat.shape[0]) + lost_channel + lost_failed + lost_jammed
         if lat.shape[0] == 0:
             return
         nz = counts[counts > 0]
@@ -179,6 +184,50 @@ def _messages(path: Path, topics: list[str]) -> Iterator[tuple[str, bytes]]:
             yield channel.topic, message.data
 
 
+class _ObstacleReplay:
+    """Feeds :class:`ObstacleMetricsAccumulator` as the run did: election rounds and walk events of a
+    control step (logged before its robot states) are applied when that step's states arrive."""
+
+    def __init__(self, sc: Scenario) -> None:
+        self.acc: ObstacleMetricsAccumulator | None = None
+        self.election = sc.leader.strategy is Strategy.LEADERLESS
+        if sc.obstacles.shapes:
+            hand = sc.obstacles.hand_rule
+            self.acc = ObstacleMetricsAccumulator(
+                obstacles_from_config(sc.obstacles.shapes), sc.obstacles.detection_range_m,
+                None if hand is HandRule.SHORTER else hand is HandRule.LEFT, sc.swarm.n_robots)
+        self.claims = 0
+        self.released = False
+        self.walks: list[tuple[str, dict[str, Any]]] = []
+
+    def event(self, kind: str, d: dict[str, Any]) -> None:
+        if kind == "claim":
+            self.claims += 1
+        elif kind == "release" and d.get("was_leader"):
+            self.released = True
+        elif kind in ("walk_hit", "walk_resume"):
+            self.walks.append((kind, d))
+
+    def step(self, t_s: float, pos: FloatArray, alive: NDArray[np.bool_], rows: Any) -> None:
+        acc = self.acc
+        if acc is None:
+            return
+        if self.election:
+            acc.observe_election(t_s, claimed=self.claims, role=np.asarray(rows["role"], dtype=np.int64),
+                                 alive=alive, released=self.released)
+        odometer = np.array(rows["odometer_m"])
+        for kind, d in self.walks:
+            if kind == "walk_hit":
+                acc.on_hit(int(d["obstacle"]), np.array(d["point"]), odometer)
+            else:
+                acc.on_resume(int(d["obstacle"]), np.array(d["point"]), np.array(d["along"]))
+        acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool))
+        self.claims, self.released, self.walks = 0, False, []
+
+    def finish(self) -> dict[str, Any]:
+        return self.acc.finish() if self.acc is not None else {}
+
+
 def metrics_from_log(path: Path) -> LogMetrics:
     """Every RunMetrics field of the run recorded in ``path``, from its messages alone."""
     meta = read_metadata(path)
@@ -195,6 +244,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
     last: _State | None = None
     last_pairs: Any = None
     steps = 0
+    obs = _ObstacleReplay(sc)
     for topic, data in _messages(path, ["/events", "/radio/packets", "/tables/changes", "/robots/state"]):
         if topic == "/radio/packets":
             channel.apply(_columns(data, PACKET_COLUMNS)[1])
@@ -209,6 +259,8 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 travel_start_s, init_bic = float(ev["t_s"]), bool(d["biconnected"])
             elif kind == "arrived":
                 arrival_s[int(d["robot"])] = float(d["travel_time_s"])
+            else:
+                obs.event(kind, d)
         else:
             st = _state(data, n)
             rows = st.rows
@@ -228,6 +280,8 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst,
                                 travelling=st.travelling)
             if st.travelling:
+                obs.step(st.t_s, pos, alive, rows)
+            if st.travelling:
                 owner, nbr = tables.keys // n, tables.keys % n
                 d = np.take(pos, owner, axis=0) - np.take(pos, nbr, axis=0)
                 acc.observe(alive=alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
@@ -237,49 +291,25 @@ def metrics_from_log(path: Path) -> LogMetrics:
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
     return LogMetrics(_finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, travel_start_s,
-                              init_bic, arrival_s),
+                              init_bic, arrival_s, obs.finish()),
                       channel.c, meta, meta.get("complete") == "true", steps)
 
 
 def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ctr: ChannelCounters,
             last: _State, pairs: Any, travel_start_s: float, init_bic: bool,
-            arrival_s: FloatArray) -> RunMetrics:
+            arrival_s: FloatArray, extra: dict[str, Any]) -> RunMetrics:
     """The same folding as ``netswarm.sim._Run.finish``, from the last logged step."""
-    n = sc.swarm.n_robots
     rows = last.rows
     alive = rows["alive"].astype(bool)
     src, dst, _ = pairs.true_pairs(sc.radio.range_m)
-    _, labels = components(n, src, dst, alive)
-    alive_labels = labels[alive]
-    member_loss = 0
-    if alive_labels.shape[0]:
-        member_loss = int(alive_labels.shape[0] - np.bincount(alive_labels).max())
-    arrived = ~np.isnan(arrival_s) & alive
-    dist = np.array(rows["odometer_m"])[alive]
-    mean_dist = float(dist.mean()) if dist.shape[0] else float("nan")
-    path_len = build_path(sc.path).length_m
     all_done = last.travelling and bool((rows["arrived"].astype(bool) | ~alive).all())
-    return acc.finish(
-        n_robots=n,
-        path_length_m=path_len,
-        init_time_s=travel_start_s,
-        init_biconnected=init_bic,
-        arrived_fraction=float(arrived.sum() / max(1, int(alive.sum()))),
-        travel_time_s=float(np.mean(arrival_s[arrived])) if arrived.any() else float("nan"),
-        completion_time_s=float(np.max(arrival_s[arrived])) if arrived.any() else float("nan"),
-        travel_distance_m=mean_dist,
-        travel_efficiency=path_len / mean_dist if mean_dist > 0 else float("nan"),
-        travel_variance_index=jain_index(dist),
-        member_loss=member_loss,
-        packets_sent=ctr.sent,
-        packet_delivery_ratio=ctr.delivery_ratio,
-        latency_mean_s=ctr.mean_latency_s,
-        latency_max_s=ctr.latency_max_s,
-        sim_time_s=last.t_s,
-        timed_out=not all_done,
-        strategy=str(sc.leader.strategy),
-        leader_id=leader,
+    return fold_run(
+        acc, n_robots=sc.swarm.n_robots, path_length_m=build_path(sc.path).length_m,
+        init_time_s=travel_start_s, init_biconnected=init_bic, alive=alive, src=src, dst=dst,
+        odometer_m=np.array(rows["odometer_m"]), arrival_s=arrival_s, counters=ctr,
+        sim_time_s=last.t_s, timed_out=not all_done, strategy=str(sc.leader.strategy), leader_id=leader,
         **(hop_acc.finish() if hop_acc is not None else {}),
+        **extra,
     )
 
 

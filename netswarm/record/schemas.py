@@ -67,7 +67,7 @@ PACKET_COLUMNS: dict[str, tuple[int, str]] = {
     "loss_seq": (23, "<i4"), "loss_reason": (24, "<i4"),
 }
 PACKET_T = 1
-LOSS_REASONS = ("out_of_range", "channel", "receiver_failed")  # loss_reason codes 0, 1, 2
+LOSS_REASONS = ("out_of_range", "channel", "receiver_failed", "jammed")  # loss_reason codes 0, 1, 2, 3
 
 TABLE_COLUMNS: dict[str, tuple[int, str]] = {
     "added_owner": (2, "<i4"), "added_neighbour": (3, "<i4"), "added_heard_t_s": (4, "<f8"),

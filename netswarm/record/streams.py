@@ -26,7 +26,8 @@ __all__ = ["GuardedFile", "PacketLog", "json_safe", "scenario_toml", "toml_value
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-_LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECEIVER_FAILED: 2}
+_LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECEIVER_FAILED: 2,
+              LossReason.JAMMED: 3}
 assert tuple(sorted(_LOSS_CODE, key=_LOSS_CODE.__getitem__)) == LOSS_REASONS
 _HELLO_WIDTH = len(Hello._fields)
 _H = {name: i for i, name in enumerate(Hello._fields)}
