@@ -1,5 +1,6 @@
 """Command line: ``netswarm run SCENARIO [--seed N] [--out DIR] [--mcap FILE] [--live]``, ``netswarm check
-SCENARIO``, and ``netswarm metrics FILE.mcap`` / ``netswarm info FILE.mcap`` for recorded runs.
+SCENARIO``, and ``netswarm metrics FILE.mcap`` / ``netswarm info FILE.mcap`` for recorded runs,
+``netswarm sweep FILE`` and ``netswarm figures STORE_DIR``.
 
 Exit status: 0 success, 1 the log could not be written (e.g. full disk), 2 bad input (one line on stderr
 naming the field and the rule), 130 interrupted (Ctrl-C or SIGTERM). Results are written atomically
@@ -87,6 +88,33 @@ _HIERARCHY_ROWS: list[tuple[str, str, str]] = [
 ]
 
 
+# Shown for runs with obstacles (paper §III-C); the clearance is NaN exactly when there were none.
+_OBSTACLE_ROWS: list[tuple[str, str, str]] = [
+    ("robots_inside_obstacle", "Robots ever inside an obstacle", "{}"),
+    ("obstacle_clearance_min_m", "Closest approach to an obstacle", "{:.1f} m"),
+    ("bypasses", "Bypasses completed", "{}"),
+    ("obstacle_efficiency", "Obstacle-avoidance efficiency E_oa", "{:.3f}"),
+    ("election_claims", "Temporary-leader claims", "{}"),
+    ("election_competing_max", "Competing leaders (most at once)", "{}"),
+    ("election_converge_s", "Election converged after", "{:.1f} s"),
+    ("election_return_s", "Back to leaderless after release", "{:.1f} s"),
+]
+
+_EVENTS_SHOWN = 25
+
+
+def _print_events(events: list[dict[str, Any]]) -> None:
+    """The run's protocol events (claims, walks, releases, failures), one line each, capped."""
+    if not events:
+        return
+    print("events:")
+    for ev in events[:_EVENTS_SHOWN]:
+        detail = ", ".join(f"{k}={v}" for k, v in ev.items() if k not in ("t_s", "kind", "point", "along"))
+        print(f"  {ev['t_s']:8.1f} s  {ev['kind']:<16s} {detail}")
+    if len(events) > _EVENTS_SHOWN:
+        print(f"  ... {len(events) - _EVENTS_SHOWN} more in the JSON record")
+
+
 def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -95,6 +123,9 @@ def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
     table.add_column("metric")
     table.add_column("value", justify="right")
     rows = _TABLE_ROWS + (_HIERARCHY_ROWS if metrics.get("strategy", "leaderless") != "leaderless" else [])
+    clearance = metrics.get("obstacle_clearance_min_m", math.nan)
+    if isinstance(clearance, float) and not math.isnan(clearance):
+        rows = rows + _OBSTACLE_ROWS
     for key, label, fmt in rows:
         v = metrics[key]
         table.add_row(label, "n/a" if isinstance(v, float) and math.isnan(v) else fmt.format(v))
@@ -151,6 +182,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         _print_metrics(record["metrics"], f"{scenario.name}  (N={scenario.swarm.n_robots}, seed {seed})",
                        result.wall_time_s)
+        _print_events(record["events"])
         print(f"metrics written to {target}")
     return 0
 
@@ -218,6 +250,22 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return sweep_command(args)
 
 
+def _cmd_figures(args: argparse.Namespace) -> int:
+    # The figure code lives in the source tree's analysis/figures.py (not part of the installed package).
+    import importlib.util
+
+    source = Path(__file__).resolve().parents[1] / "analysis" / "figures.py"
+    spec = importlib.util.spec_from_file_location("netswarm_analysis_figures", source)
+    if spec is None or spec.loader is None or not source.is_file():
+        print(f"netswarm: error: {source}: figure script not found (needs a source checkout)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while the file executes
+    spec.loader.exec_module(module)
+    return int(module.run_command(args))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="netswarm", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"netswarm {__version__}")
@@ -252,6 +300,11 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a sweep file on Dask into an SQLite store, or export it as CSV")
     add_sweep_arguments(w)
     w.set_defaults(func=_cmd_sweep)
+    f = sub.add_parser("figures", help="draw the paper's and the message-loss figures from sweep stores")
+    f.add_argument("stores", type=Path, metavar="STORE_DIR", help="directory of <sweep name>.sqlite stores")
+    f.add_argument("--out", type=Path, default=Path("docs/figures"), help="output directory (docs/figures)")
+    f.add_argument("--no-fig12-rerun", action="store_true", help="skip the recorded re-run behind fig12.png")
+    f.set_defaults(func=_cmd_figures)
     return p
 
 

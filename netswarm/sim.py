@@ -69,6 +69,8 @@ class RunResult:
     final_positions: np.ndarray = field(repr=False)
     arrival_times_s: np.ndarray = field(repr=False)
     version: str = __version__
+    # Protocol events (travel start, claims, releases, walks, failures): (t_s, kind, data), in order.
+    events: tuple[tuple[float, str, dict[str, Any]], ...] = field(default=(), repr=False)
 
 
 class _Run:
@@ -159,6 +161,7 @@ class _Run:
         self.timed_out = False
         self.end_s = 0.0
         self._step_count = 0
+        self.protocol_events: list[tuple[float, str, dict[str, Any]]] = []
         self._advertised_step = -1
         self._advertised: list[tuple[int, int, bool, int, int, int]] = []
         self._gps_rng = streams.generator("faults.gps")
@@ -183,6 +186,13 @@ class _Run:
     def is_alive(self, robot: int) -> bool:
         return bool(self.world.alive[robot]) and not self.done
 
+    def _event(self, t_s: float, kind: str, data: dict[str, Any]) -> None:
+        """Report a protocol event to the recorder; keep it for the result unless it is a follower's
+        share of an election (every robot reports its release: the leader's is the one to keep)."""
+        self.rec.on_run_event(t_s, kind, data)
+        if kind not in ("release", "yield") or data.get("was_leader"):
+            self.protocol_events.append((t_s, kind, data))
+
     def travel_clock_s(self) -> float:
         """Seconds since the travel clock started (NaN before): the time base of injected faults."""
         return self.env.now - self.travel_start_s
@@ -198,7 +208,7 @@ class _Run:
         self.medium.mark_failed(robot)
         self.tables.drop_owner(robot)
         self.role[robot] = int(Role.FAILED)
-        self.rec.on_run_event(now, "failed", {"robot": robot, "travel_time_s": now - self.travel_start_s})
+        self._event(now, "failed", {"robot": robot, "travel_time_s": now - self.travel_start_s})
 
     def make_hello(self, robot: int, seq: int) -> Hello:
         now = self.env.now
@@ -245,7 +255,7 @@ class _Run:
         for kind, robots in (("claim", res.claimed), ("yield", res.yielded), ("release", res.released),
                              ("election_timeout", res.expired)):
             for r in robots.tolist():
-                self.rec.on_run_event(now, kind, {"robot": r, "leader": int(e.leader[r]),
+                self._event(now, kind, {"robot": r, "leader": int(e.leader[r]),
                                                   "epoch": int(max(e.epoch[r], e.done[r])),
                                                   "was_leader": bool(was_leader[r])})
         assert self.obstacle_metrics is not None
@@ -260,7 +270,7 @@ class _Run:
         assert self.avoid is not None and self.obstacle_metrics is not None
         out, events = self.avoid.adjust(out, believed, self.controller, walkers, self.world.alive)
         for ev in events:
-            self.rec.on_run_event(now, f"walk_{ev.event}", {
+            self._event(now, f"walk_{ev.event}", {
                 "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point],
                 "along": [float(v) for v in ev.along]})
             if ev.event is BoundaryEvent.HIT:
@@ -352,7 +362,7 @@ class _Run:
             self.travel_started.succeed(now)
             self.init_biconnected = bic
             self.world.odometer_m[:] = 0.0
-            self.rec.on_run_event(now, "travel_start", {"biconnected": bic, "settled": settled})
+            self._event(now, "travel_start", {"biconnected": bic, "settled": settled})
 
     # ------------------------------------------------------------------------------- results
     def finish(self, wall_s: float) -> RunResult:
@@ -374,7 +384,7 @@ class _Run:
         )
         self.rec.on_run_event(self.end_s, "end", metrics.as_dict())
         return RunResult(self.sc, self.seed, metrics, ctr, wall_s, _events(self.env),
-                         world.pos.copy(), self.arrival_s.copy())
+                         world.pos.copy(), self.arrival_s.copy(), events=tuple(self.protocol_events))
 
 
 def _events(env: simpy.Environment) -> int:
@@ -405,4 +415,5 @@ def describe(result: RunResult) -> dict[str, Any]:
         "wall_time_s": result.wall_time_s,
         "events_processed": result.events_processed,
         "metrics": result.metrics.as_dict(),
+        "events": [{"t_s": t, "kind": k, **d} for t, k, d in result.events],
     }

@@ -199,3 +199,18 @@ def test_console_script_exits_2_with_one_line_on_a_bad_file(tmp_path: Path) -> N
     assert "motion.desired_distance_m" in lines[0]
     assert proc.stdout == ""
     assert not out.exists()
+
+
+def test_run_of_an_obstacle_scenario_prints_obstacle_metrics_and_protocol_events(tmp_path: Path,
+                                                                                capsys) -> None:
+    scenario = tmp_path / "obs.toml"
+    scenario.write_text('name = "obs"\nseed = 1\n[swarm]\nn_robots = 5\n[path]\nkind = "line"\n'
+                        'length_m = 4000.0\n[[obstacles.shapes]]\nkind = "cylinder"\n'
+                        'centre = [2000.0, 0.0, 0.0]\nradius_m = 300.0\n')
+    assert main(["run", str(scenario), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Robots ever inside an obstacle" in out and "Temporary-leader claims" in out
+    assert "claim" in out and "walk_hit" in out and "walk_resume" in out
+    record = json.loads((tmp_path / "obs-seed1.json").read_text())
+    kinds = [e["kind"] for e in record["events"]]
+    assert kinds[0] == "travel_start" and "claim" in kinds and "release" in kinds

@@ -110,3 +110,24 @@ def test_robot_rows_decode_with_the_embedded_robot_states_schema() -> None:
     assert [r.hop_index for r in msg.robots] == [-1, 0, 7]
     assert [r.arrived for r in msg.robots] == [False, True, False]
     assert [f.name for f in msg.robots[0].DESCRIPTOR.fields] == [name for name, _ in ROBOT_FIELDS]
+
+
+def test_obstacles_are_drawn_in_the_static_scene_with_their_shape_and_size() -> None:
+    from netswarm.geometry.obstacles import Box, Cylinder, Obstacles, Sphere
+
+    su = _scene_update()
+    shapes = (Cylinder(np.array([5000.0, 0.0, 0.0]), 300.0),
+              Sphere(np.array([1000.0, 50.0, 20.0]), 80.0),
+              Box(np.array([2000.0, 0.0, 0.0]), np.array([100.0, 50.0, 25.0]), np.pi / 2))
+    enc = SceneEncoder(2, np.array([[0.0, 0, 0], [9000, 0, 0]]), 260.0, Obstacles(shapes))
+    static = su.FromString(enc.static(1))
+    by_id = {e.id: e for e in static.entities}
+    assert {"obstacle/0", "obstacle/1", "obstacle/2"} <= set(by_id)
+    cyl = by_id["obstacle/0"].cylinders[0]
+    assert (cyl.pose.position.x, cyl.size.x, cyl.size.y) == (5000.0, 600.0, 600.0)
+    assert cyl.size.z > 0.0 and cyl.color.a > 0.0
+    sph = by_id["obstacle/1"].spheres[0]
+    assert (sph.pose.position.y, sph.size.z) == (50.0, 160.0)
+    box = by_id["obstacle/2"].cubes[0]
+    assert (box.size.x, box.size.y, box.size.z) == (200.0, 100.0, 50.0)
+    assert np.isclose(box.pose.orientation.z, np.sin(np.pi / 4))

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from netswarm import __version__
 from netswarm.config import Scenario
+from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.protocol.neighbours import TableChanges
 from netswarm.radio.medium import MediumObserver
@@ -144,7 +145,8 @@ class McapRecorder:
         self._next_static_s = 0.0
         self._last_ns = EPOCH_NS
         self._waypoints = build_path(scenario.path).waypoints
-        self._scene = SceneEncoder(self.n, self._waypoints, scenario.motion.desired_distance_m)
+        self._scene = SceneEncoder(self.n, self._waypoints, scenario.motion.desired_distance_m,
+                                   obstacles_from_config(scenario.obstacles.shapes))
         self._wall0 = time.perf_counter()
         self.pair_radius_m = float("nan")
         self.end_metrics: dict[str, Any] | None = None

@@ -8,7 +8,8 @@ Topics (each its own toggle in Foxglove's 3-D panel):
 * ``/scene/links/believed`` — the links each robot believes in: a line from the robot to every robot in
   its neighbour table (an entry kept for a robot that has left shows as a link longer than Rc);
 * ``/scene/links/true`` — the true Rc-graph at the same instant;
-* ``/scene/static`` — the preplanned path (line strip), source and destination markers.
+* ``/scene/static`` — the preplanned path (line strip), source and destination markers, and the
+  obstacles (spheres, cylinders — an unbounded one drawn 200 m tall — and boxes, ``obstacle/K``).
 
 Every update is a full resend of its topic's entities under stable ids; the first message of each
 topic deletes whatever a viewer still shows from an earlier run, failed robots' force arrows are
@@ -23,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.geometry.obstacles import Cylinder, Obstacles, Shape, Sphere
 from netswarm.radio.packets import Role
 from netswarm.record.pbwire import (
     Row,
@@ -35,7 +37,7 @@ from netswarm.record.pbwire import (
     enc_varint_field,
 )
 
-__all__ = ["SceneEncoder"]
+__all__ = ["SceneEncoder", "obstacle_entity"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -67,14 +69,55 @@ FORCE_COLOURS = {"g": (0.2, 0.4, 1.0, 1.0), "t": (1.0, 0.6, 0.1, 1.0), "rs": (0.
 
 # SceneUpdate fields and SceneEntity fields (foxglove/SceneUpdate.proto, foxglove/SceneEntity.proto).
 _SU_DELETIONS, _SU_ENTITIES = 1, 2
-_SE_FRAME, _SE_ID, _SE_ARROWS, _SE_SPHERES, _SE_LINES, _SE_TEXTS = 2, 3, 7, 9, 11, 13
+_SE_FRAME, _SE_ID, _SE_ARROWS, _SE_CUBES, _SE_SPHERES, _SE_CYLINDERS, _SE_LINES, _SE_TEXTS = (
+    2, 3, 7, 8, 9, 10, 11, 13)
+OBSTACLE_COLOUR = (0.85, 0.25, 0.25, 0.45)
+_UNBOUNDED_CYLINDER_HEIGHT_M = 200.0
 _LINE_STRIP, _LINE_LIST = 0, 2
 _DELETE_MATCHING_ID, _DELETE_ALL = 0, 1
 
 
-def _pose_bytes(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> bytes:
+def _pose_bytes(x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw_rad: float = 0.0) -> bytes:
     pos = enc_double(1, x) + enc_double(2, y) + enc_double(3, z)
-    return enc_bytes(1, pos) + enc_bytes(2, enc_double(4, 1.0))
+    if yaw_rad == 0.0:
+        return enc_bytes(1, pos) + enc_bytes(2, enc_double(4, 1.0))
+    quat = enc_double(3, float(np.sin(yaw_rad / 2.0))) + enc_double(4, float(np.cos(yaw_rad / 2.0)))
+    return enc_bytes(1, pos) + enc_bytes(2, quat)
+
+
+def obstacle_entity(k: int, shape: Shape) -> bytes:
+    """One obstacle as a ``SceneEntity`` (sphere, cylinder or box primitive) with id ``obstacle/K``."""
+    c = [float(v) for v in shape.centre]
+    colour = enc_bytes(_color_field(shape), _color_bytes(OBSTACLE_COLOUR))
+    if isinstance(shape, Sphere):
+        d = 2.0 * shape.radius_m
+        field, body = _SE_SPHERES, (enc_bytes(1, _pose_bytes(*c)) + enc_bytes(2, _size_bytes(d, d, d))
+                                    + colour)
+    elif isinstance(shape, Cylinder):
+        lo, hi = shape.z_min_m, shape.z_max_m
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            lo, hi = c[2] - _UNBOUNDED_CYLINDER_HEIGHT_M / 2, c[2] + _UNBOUNDED_CYLINDER_HEIGHT_M / 2
+        d = 2.0 * shape.radius_m
+        field = _SE_CYLINDERS
+        body = (enc_bytes(1, _pose_bytes(c[0], c[1], (lo + hi) / 2.0))
+                + enc_bytes(2, _size_bytes(d, d, hi - lo)) + enc_double(3, 1.0) + enc_double(4, 1.0)
+                + colour)
+    else:
+        size = [2.0 * float(v) for v in shape.half_m]
+        field = _SE_CUBES
+        body = (enc_bytes(1, _pose_bytes(c[0], c[1], c[2], yaw_rad=shape.yaw_rad))
+                + enc_bytes(2, _size_bytes(size[0], size[1], size[2])) + colour)
+    entity = enc_string(_SE_FRAME, FRAME) + enc_string(_SE_ID, f"obstacle/{k}") + enc_bytes(field, body)
+    return enc_bytes(_SU_ENTITIES, entity)
+
+
+def _size_bytes(x: float, y: float, z: float) -> bytes:
+    return enc_double(1, x) + enc_double(2, y) + enc_double(3, z)
+
+
+def _color_field(shape: Shape) -> int:
+    # CylinderPrimitive has bottom_scale and top_scale before its colour; the others go pose, size, colour.
+    return 5 if isinstance(shape, Cylinder) else 3
 
 
 def _color_bytes(rgba: tuple[float, float, float, float]) -> bytes:
@@ -147,8 +190,10 @@ def arrow_orientation(direction: FloatArray) -> FloatArray:
 class SceneEncoder:
     """Builds the scene topics' SceneUpdate bytes for one run (N robots, one path)."""
 
-    def __init__(self, n_robots: int, waypoints: FloatArray, desired_m: float) -> None:
+    def __init__(self, n_robots: int, waypoints: FloatArray, desired_m: float,
+                 obstacles: Obstacles | None = None) -> None:
         self.n = n_robots
+        self.obstacles = obstacles if obstacles is not None else Obstacles()
         digits = len(str(max(0, n_robots - 1)))
         self.diameter_m = 0.15 * desired_m
         self.label_width = digits + 3 + len(str(n_robots))
@@ -276,5 +321,6 @@ class SceneEncoder:
             d = self.diameter_m
             self._static = (_line_entity("path", _LINE_STRIP, wp, 2.0, (1.0, 1.0, 1.0, 0.8))
                             + _sphere_entity("source", wp[0], 3 * d, (0.2, 1.0, 0.2, 0.5), "S")
-                            + _sphere_entity("destination", wp[-1], 3 * d, (1.0, 0.2, 0.2, 0.5), "T"))
+                            + _sphere_entity("destination", wp[-1], 3 * d, (1.0, 0.2, 0.2, 0.5), "T")
+                            + b"".join(obstacle_entity(k, sh) for k, sh in enumerate(self.obstacles.shapes)))
         return self._prefix("static", t_ns) + self._static
