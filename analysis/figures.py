@@ -39,6 +39,7 @@ import numpy as np
 Row = dict[str, Any]
 Z95 = 1.96
 PATHS = ("line", "sine", "circle")
+PATH_COLOURS = {"line": "tab:blue", "sine": "tab:orange", "circle": "tab:green"}
 
 
 class FiguresError(Exception):
@@ -346,9 +347,10 @@ def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
                 d = diff_ci(f, a)
                 saved[n] = Estimate(100.0 * d.mean / f.mean, 100.0 * d.ci / f.mean, d.n)
                 table_b.append([path, n, a, f, saved[n]])
-        _series(axes[1], saved, ns, path)
-        _series(axes[2], tt[True], ns, f"{path}, adaptive")
-        _series(axes[2], tt[False], ns, f"{path}, fixed", ls="--", marker="s")
+        colour = PATH_COLOURS[path]
+        _series(axes[1], saved, ns, path, color=colour)
+        _series(axes[2], tt[True], ns, f"{path}, adaptive", color=colour)
+        _series(axes[2], tt[False], ns, f"{path}, fixed", ls="--", marker="s", color=colour)
     axes[1].axhline(0.0, color="0.5", lw=0.8)
     axes[1].set_title("(b) travel time saved by self-adaptation (%), no obstacle")
     axes[2].set_title("travel time (s), no obstacle")

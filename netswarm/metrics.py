@@ -141,6 +141,7 @@ class MetricsAccumulator:
         self.connected_steps = 0
         self.changes = np.zeros(n_robots, dtype=np.int64)
         self._prev_keys: IntArray | None = None
+        self._prev_graph: tuple[IntArray, IntArray, BoolArray, bool] | None = None
         self.dev_sum = 0.0
         self.dev_count = 0
         self.dev_max = 0.0
@@ -159,9 +160,16 @@ class MetricsAccumulator:
         """Fold in one control step; returns whether the true Rc-graph was connected."""
         n = self.n
         self.steps += 1
-        # Connected iff every live robot's component has the same smallest member.
-        alive_min = component_minima(n, src, dst, alive)[alive]
-        connected = alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
+        # Connected iff every live robot's component has the same smallest member. The true graph is
+        # usually the same as one round ago (a stable topology): then so is the answer.
+        prev = self._prev_graph
+        if prev is not None and np.array_equal(prev[0], src) and np.array_equal(prev[1], dst) and \
+                np.array_equal(prev[2], alive):
+            connected = prev[3]
+        else:
+            alive_min = component_minima(n, src, dst, alive)[alive]
+            connected = alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
+            self._prev_graph = (src, dst, alive.copy(), connected)
         self.connected_steps += int(connected)
 
         # eq. (9): u_j^i = 1 when robot i's neighbour set differs from the previous round's.

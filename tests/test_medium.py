@@ -370,8 +370,9 @@ def test_kd_tree_and_all_pairs_searches_give_identical_candidate_pairs() -> None
 
 # ------------------------------------------------------------------------ fast path == exact path
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(_swarm(), st.lists(st.booleans(), min_size=12, max_size=12), st.floats(0.0, 0.9))
-def test_property_precomputed_receivers_equal_the_per_packet_range_test(swarm, alive_bits, p) -> None:
+@given(_swarm(), st.lists(st.booleans(), min_size=12, max_size=12), st.floats(0.0, 0.9), st.booleans())
+def test_property_precomputed_receivers_equal_the_per_packet_range_test(swarm, alive_bits, p,
+                                                                        perfect) -> None:
     """The medium reuses a per-period receiver list for senders whose candidates are all clearly in or
     out of range; ``exact=True`` range-tests every packet. Both must deliver the same packets to the
     same robots at the same times, report the same losses and count alike, observed or not."""
@@ -395,9 +396,11 @@ def test_property_precomputed_receivers_equal_the_per_packet_range_test(swarm, a
     for exact, observer in ((False, None), (True, None), (False, Seen()), (True, Seen())):
         env = simpy.Environment(initial_time=t0)
         rec = Recorder()
-        loss = LossChain([BernoulliLossModel(p, np.random.default_rng(5))])
+        # A perfect network (no loss model, one constant latency) has its own shortcut; test it too.
+        loss = LossChain([] if perfect else [BernoulliLossModel(p, np.random.default_rng(5))])
+        delay = ConstantDelay(0.05) if perfect else UniformDelay(0.0, 0.2, np.random.default_rng(6))
         medium = Medium(env, range_m=RANGE_M, max_speed_mps=VMAX, period_s=PERIOD_S, loss=loss,
-                        delay=UniformDelay(0.0, 0.2, np.random.default_rng(6)), deliver=rec, exact=exact)
+                        delay=delay, deliver=rec, exact=exact)
         medium.observer = observer
         medium.refresh(pos, vel, alive, t0)
         for k, tau in enumerate(np.linspace(0.0, PERIOD_S, 5)):

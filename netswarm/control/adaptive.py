@@ -31,12 +31,13 @@ def neighbour_distance_stats(owner: IntArray, distance_m: FloatArray,
     count = np.bincount(owner, minlength=n_robots)
     s1 = np.bincount(owner, weights=distance_m, minlength=n_robots)
     s2 = np.bincount(owner, weights=distance_m * distance_m, minlength=n_robots)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = s1 / count
-        # Sample standard deviation: undefined (NaN) for a single neighbour, so one link alone never
-        # counts as "a stable topology".
-        var = np.maximum(s2 - count * mean * mean, 0.0) / (count - 1)
-    return mean, np.sqrt(np.where(count > 1, var, np.nan)), count
+    # Divisions guarded by ``where`` (cheaper than an errstate context on this hot path).
+    mean = np.divide(s1, count, out=np.full(n_robots, np.nan), where=count > 0)
+    # Sample standard deviation: undefined (NaN) for a single neighbour, so one link alone never
+    # counts as "a stable topology".
+    var = np.divide(np.maximum(s2 - count * mean * mean, 0.0), count - 1, out=np.full(n_robots, np.nan),
+                    where=count > 1)
+    return mean, np.sqrt(var), count
 
 
 def update_ratios(avr: FloatArray, sd: FloatArray, alpha_ratio: FloatArray, beta_ratio: FloatArray,
@@ -52,7 +53,9 @@ def update_ratios(avr: FloatArray, sd: FloatArray, alpha_ratio: FloatArray, beta
     stable = has_sd & (sdv <= cfg.th3_m) & (range_m - np.where(has, avr, range_m) > cfg.th4_m)
     distorted = has_sd & (sdv > cfg.th5_m)
     b = beta_ratio + cfg.delta2 * (stable.astype(float) - distorted.astype(float))
-    return (np.clip(a, cfg.ratio_min, cfg.ratio_max), np.clip(b, cfg.ratio_min, cfg.ratio_max))
+    # minimum/maximum rather than np.clip: the same values, without np.clip's per-call overhead.
+    lo, hi = cfg.ratio_min, cfg.ratio_max
+    return np.minimum(np.maximum(a, lo), hi), np.minimum(np.maximum(b, lo), hi)
 
 
 def weights_from_ratio(ratio: FloatArray) -> tuple[FloatArray, FloatArray]:

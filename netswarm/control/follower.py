@@ -105,7 +105,7 @@ class RoleController(LeaderlessController):
         dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
-                                         spring_gain=m.spring_gain)
+                                         spring_gain=m.spring_gain, diff=diff, dist=dist)
         if travelling and not self.egalitarian:
             self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
         else:

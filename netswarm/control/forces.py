@@ -49,8 +49,7 @@ def _capped(f: FloatArray, cap_m: float | None) -> FloatArray:
         return f * (cap_m / mag) if mag > cap_m else f
     mag = np.sqrt(np.einsum("ij,ij->i", f, f))
     # min(1, cap/|f|) is exactly 1 where |f| <= cap, so those rows pass through unchanged.
-    with np.errstate(divide="ignore"):
-        scale = np.minimum(1.0, cap_m / mag)
+    scale = np.minimum(1.0, np.divide(cap_m, mag, out=np.ones_like(mag), where=mag > 0.0))
     return f * scale[:, None]
 
 
@@ -71,15 +70,17 @@ def lane_guidance_force(position: FloatArray, start: FloatArray, target: FloatAr
 
 
 def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m: float,
-                repulsion_m3: float, law: AttractionLaw,
-                spring_gain: float | None = None) -> tuple[FloatArray, FloatArray]:
+                repulsion_m3: float, law: AttractionLaw, spring_gain: float | None = None,
+                diff: FloatArray | None = None,
+                dist: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
     """Eqs. (2)-(3) per edge: (attractive, repulsive) force on the owner, each (E, 3).
 
     Exactly one of the two is non-zero for an edge (the paper: "only one of these virtual forces acts at
     a given time"); coincident robots (D = 0) exert nothing, since no direction is defined.
     """
-    diff = np.asarray(other - own, dtype=float)
-    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    if diff is None or dist is None:  # the caller may pass ``other - own`` and its norms it already has
+        diff = np.asarray(other - own, dtype=float)
+        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     safe = np.where(dist > 0.0, dist, 1.0)
     unit = diff / safe[:, None]
     # Closer than a millimetre, the repulsion is held at its 1 mm value: finite, still enormous.

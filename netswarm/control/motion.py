@@ -104,7 +104,7 @@ class LeaderlessController:
         dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
-                                         spring_gain=m.spring_gain)
+                                         spring_gain=m.spring_gain, diff=diff, dist=dist)
         sum_a = sum_by_owner(view.owner, f_a_edge, n)
         sum_r = sum_by_owner(view.owner, f_r_edge, n)
 
@@ -148,7 +148,8 @@ class LeaderlessController:
         """Stopping rule 1, for robots that know the path: on the last leg and at (or past) T."""
         last = self.path.n_waypoints - 1
         on_last_leg = self.next_waypoint == last
-        to_t = np.linalg.norm(believed - self.path.destination, axis=1)
+        off_t = believed - self.path.destination
+        to_t = np.sqrt(np.einsum("ij,ij->i", off_t, off_t))
         radius = self.cfg.motion.arrival_radius_m
         at_t = to_t <= radius
         if self.cfg.motion.waypoint_rule is WaypointRule.PASSED:

@@ -249,8 +249,18 @@ class Medium:
                 obs.on_loss(self.env.now, hello, self._ndst[k0:k0 + self._never[s]],
                             LossReason.OUT_OF_RANGE)
             j0, j1 = self._kptr[s], self._kptr[s + 1]
-            if j0 == j1 and obs is None:
-                return
+            if obs is None:
+                if j0 == j1:
+                    return
+                if not self._has_loss and self._const_delay_s is not None:
+                    # The perfect-network case: every candidate hears it, after the one latency.
+                    n = j1 - j0
+                    ctr.in_range += n
+                    ctr.delivered += n
+                    ctr.latency_sum_s += self._const_delay_s * n
+                    ctr.latency_max_s = max(ctr.latency_max_s, self._const_delay_s)
+                    self._schedule(self._const_delay_s, hello, self._kdst[j0:j1])
+                    return
             ctr.in_range += j1 - j0
             distance = _EMPTY_F
             if obs is not None or self.loss.uses_distance:
