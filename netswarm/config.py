@@ -397,9 +397,15 @@ class FaultsConfig(_Frozen):
 
 
 class RunConfig(_Frozen):
+    """Run length and initialisation. ``init_repair``: during initialisation a robot with a single
+    neighbour in its table closes in to ``init_repair_fraction`` Rd of it, to pick up a second one
+    (docs/paper-notes.md, "Initialisation"); off by default, as the committed results were run without."""
+
     max_time_s: PositiveFloat = 3_600.0
     init_max_s: NonNegativeFloat = 120.0
     init_min_s: NonNegativeFloat = 3.0
+    init_repair: bool = False
+    init_repair_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.5
 
 
 class Scenario(_Frozen):

@@ -182,3 +182,14 @@ def test_run_that_times_out_during_travel_reports_partial_progress() -> None:
     assert m.arrived_fraction < 1.0
     assert m.control_steps > 0
     assert m.init_time_s <= 10.0
+
+
+def test_init_repair_brings_a_hanging_robot_back_to_a_biconnected_start() -> None:
+    # fig8_line_n5, seed 1: early repulsion leaves one robot with a single neighbour (docs/paper-notes.md,
+    # "Initialisation"); the repair rule pulls it in until it has two.
+    base = parse_scenario({"name": "init", "swarm": {"n_robots": 5}, "path": {"kind": "line"},
+                           "run": {"max_time_s": 125.0}})
+    plain = run(base, seed=1).metrics
+    repaired = run(base.with_overrides({"run.init_repair": True}), seed=1).metrics
+    assert not plain.init_biconnected and plain.init_time_s == base.run.init_max_s
+    assert repaired.init_biconnected and repaired.init_time_s < base.run.init_max_s

@@ -36,7 +36,12 @@ from netswarm.control.forces import (
     topology_force,
     velocity_from_force,
 )
-from netswarm.control.motion import ControlOutput, LeaderlessController, advance_waypoints
+from netswarm.control.motion import (
+    ControlOutput,
+    LeaderlessController,
+    advance_waypoints,
+    repair_lonely_edges,
+)
 from netswarm.geometry.paths import Path
 from netswarm.protocol.neighbours import TableView
 from netswarm.radio.packets import NO_HOP
@@ -106,6 +111,8 @@ class RoleController(LeaderlessController):
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
                                          spring_gain=m.spring_gain, diff=diff, dist=dist)
+        if not travelling and self.cfg.run.init_repair:
+            repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg)
         if travelling and not self.egalitarian:
             self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
         else:

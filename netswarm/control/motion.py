@@ -34,7 +34,7 @@ from netswarm.control.forces import (
 from netswarm.geometry.paths import Path
 from netswarm.protocol.neighbours import TableView
 
-__all__ = ["ControlOutput", "LeaderlessController", "advance_waypoints"]
+__all__ = ["ControlOutput", "LeaderlessController", "advance_waypoints", "repair_lonely_edges"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -65,6 +65,24 @@ def advance_waypoints(position: FloatArray, next_index: IntArray, waypoints: Flo
             break
         idx[cand[visited]] += 1
     return idx
+
+
+def repair_lonely_edges(view: TableView, own: FloatArray, diff: FloatArray, dist: FloatArray,
+                        f_a_edge: FloatArray, f_r_edge: FloatArray, n_robots: int,
+                        scenario: Scenario) -> None:
+    """Initialisation repair (``run.init_repair``): a robot whose table holds one neighbour hangs on a
+    cut vertex; it is pulled to ``init_repair_fraction`` Rd of that neighbour instead of Rd, closer to
+    the neighbour's own neighbours, so that it gains a second link. Edits the edge forces in place."""
+    lonely = np.bincount(view.owner, minlength=n_robots)[view.owner] == 1
+    if not lonely.any():
+        return
+    m = scenario.motion
+    rd = m.desired_distance_m
+    f_a, f_r = pair_forces(own[lonely], view.position[lonely],
+                           desired_m=scenario.run.init_repair_fraction * rd, range_m=scenario.radio.range_m,
+                           repulsion_m3=m.repulsion_m3, law=m.attraction, spring_gain=m.spring_gain,
+                           diff=diff[lonely], dist=dist[lonely])
+    f_a_edge[lonely], f_r_edge[lonely] = f_a, f_r
 
 
 @dataclass(frozen=True)
@@ -105,6 +123,8 @@ class LeaderlessController:
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
                                          spring_gain=m.spring_gain, diff=diff, dist=dist)
+        if not travelling and self.cfg.run.init_repair:
+            repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg)
         sum_a = sum_by_owner(view.owner, f_a_edge, n)
         sum_r = sum_by_owner(view.owner, f_r_edge, n)
 
