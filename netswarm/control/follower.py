@@ -26,21 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import Scenario, Strategy
-from netswarm.control.adaptive import neighbour_distance_stats, update_ratios, weights_from_ratio
-from netswarm.control.forces import (
-    guidance_force,
-    lane_guidance_force,
-    pair_forces,
-    resultant_force,
-    sum_by_owner,
-    topology_force,
-    velocity_from_force,
-)
 from netswarm.control.motion import (
-    ControlOutput,
     LeaderlessController,
-    advance_waypoints,
-    repair_lonely_edges,
 )
 from netswarm.geometry.paths import Path
 from netswarm.protocol.neighbours import TableView
@@ -83,7 +70,8 @@ class RoleController(LeaderlessController):
     ``is_leader``/``is_follower`` (per robot) and ``hop_index`` are arrays the caller owns and may update
     between rounds: a fixed leader (§III-B) or a temporary one elected at an obstacle (Algorithm 4.3).
     A robot that is neither runs Table II (leaderless). ``egalitarian`` followers take attraction from
-    every neighbour.
+    every neighbour. The round itself is :meth:`LeaderlessController.step`; this class supplies the
+    attraction set of eq. (7).
     """
 
     def __init__(self, scenario: Scenario, path: Path, hop_index: IntArray, *,
@@ -91,83 +79,15 @@ class RoleController(LeaderlessController):
         super().__init__(scenario, path)
         self.hop_index = hop_index
         self.egalitarian = egalitarian
-        self.is_leader = np.zeros(self.n, dtype=bool)
-        self.is_follower = np.zeros(self.n, dtype=bool)
-        # Robots that know P keep their waypoint index current even while they follow (a leaderless
-        # swarm following a temporary leader); a follower of §III-B knows nothing of P.
-        self.knows_path = np.ones(self.n, dtype=bool)
+        # Which rows attracted their owner in the last round (eq. (7)); all of them before travel.
         self.attracting: BoolArray = np.zeros(0, dtype=bool)
 
-    def step(self, believed: FloatArray, view: TableView, *, travelling: bool,
-             active: BoolArray) -> ControlOutput:
-        m = self.cfg.motion
-        n = self.n
-        wp = self.path.waypoints
-        rd, rc = m.desired_distance_m, self.cfg.radio.range_m
-
-        own = believed[view.owner]
-        diff = view.position - own
-        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
-                                         repulsion_m3=m.repulsion_m3, law=m.attraction,
-                                         spring_gain=m.spring_gain, diff=diff, dist=dist)
-        if not travelling and self.cfg.run.init_repair:
-            repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg)
+    def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: bool) -> FloatArray:
         if travelling and not self.egalitarian:
             self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
         else:
             self.attracting = np.ones(view.size, dtype=bool)
-        sum_a = sum_by_owner(view.owner, f_a_edge * self.attracting[:, None], n)
-        sum_r = sum_by_owner(view.owner, f_r_edge, n)
-
-        guided = ~self.is_follower  # robots that know P: the leader and leaderless robots
-        if self.cfg.adaptive.enabled and travelling:
-            avr, sd, _ = neighbour_distance_stats(view.owner, dist, n)
-            alpha, beta = update_ratios(avr, sd, self.alpha_ratio, self.beta_ratio, self.cfg.adaptive,
-                                        rd, rc)
-            self.alpha_ratio = alpha
-            # Table III adapts alpha only; beta_G/beta_T belongs to robots with a guidance force.
-            self.beta_ratio = np.where(guided, beta, self.beta_ratio)
-        alpha_a, alpha_r = weights_from_ratio(self.alpha_ratio)
-        f_t = topology_force(sum_a, sum_r, alpha_a, alpha_r)
-
-        f_g = np.zeros((n, 3))
-        f_rs = f_t.copy()
-        newly = np.zeros(0, dtype=np.int64)
-        if travelling:
-            know = np.flatnonzero(self.knows_path)
-            self.next_waypoint[know] = advance_waypoints(
-                believed[know], self.next_waypoint[know], wp, rule=m.waypoint_rule,
-                radius_m=m.waypoint_radius_m)
-            lead = np.flatnonzero(guided)
-            nxt = self.next_waypoint[lead]
-            if m.lateral_gain >= 1.0:
-                f_g[lead] = guidance_force(believed[lead], wp[nxt], m.guidance_cap_m)
-            else:
-                f_g[lead] = lane_guidance_force(believed[lead], wp[nxt - 1], wp[nxt], m.lateral_gain,
-                                                m.guidance_cap_m)
-            beta_g, beta_t = weights_from_ratio(self.beta_ratio[lead])
-            f_rs[lead] = resultant_force(f_g[lead], f_t[lead], beta_g, beta_t)
-            newly = self._arrivals(believed, view, dist, active)
-        vel = velocity_from_force(f_rs, m.v_max_mps, m.force_scale_m)
-        if self.cfg.swarm.dimensions == 2:
-            vel[:, 2] = 0.0
-        vel[self.arrived | ~active] = 0.0
-        return ControlOutput(vel, f_g, f_t, f_rs, newly)
-
-    def _at_destination(self, believed: FloatArray) -> BoolArray:
-        # Only robots that know the path can tell they are at T (rule 1); followers stop by rule 2.
-        return super()._at_destination(believed) & ~self.is_follower
-
-    def _near_arrived(self, view: TableView, dist: FloatArray) -> BoolArray:
-        # A follower closes on an arrived neighbour by the spring alone, whose pull vanishes at Rd: it
-        # would approach Rd for ever and never be within it. So a follower stops within Th1 beyond
-        # ``stop_distance_m`` — Table II's own tolerance for "at the desired distance".
-        slack = np.where(self.is_follower[view.owner], self.cfg.adaptive.th1_m, 0.0)
-        near = np.zeros(self.n, dtype=bool)
-        close = view.arrived & (dist <= self.stop_distance_m + slack)
-        near[view.owner[close]] = True
-        return near
+        return f_a_edge * self.attracting[:, None]
 
 
 class FollowerController(RoleController):

@@ -95,7 +95,13 @@ class ControlOutput:
 
 
 class LeaderlessController:
-    """Table II for all robots at once; per-robot state is held in arrays indexed by robot id."""
+    """Table II for all robots at once; per-robot state is held in arrays indexed by robot id.
+
+    The same round serves swarms with leaders (``control.follower``): ``is_follower`` marks robots that
+    run Table III instead — no guidance force, attraction only from rows :meth:`_attraction` keeps, only
+    alpha adapted, stopping by rule 2 alone — and ``knows_path`` the robots whose waypoint index is kept
+    current. A leaderless swarm has no followers, and then the round is Table II exactly.
+    """
 
     def __init__(self, scenario: Scenario, path: Path) -> None:
         n = scenario.swarm.n_robots
@@ -108,6 +114,13 @@ class LeaderlessController:
         self.arrived = np.zeros(n, dtype=bool)
         m = scenario.motion
         self.stop_distance_m = m.stop_distance_m if m.stop_distance_m is not None else m.desired_distance_m
+        self.is_leader = np.zeros(n, dtype=bool)
+        self.is_follower = np.zeros(n, dtype=bool)
+        self.knows_path = np.ones(n, dtype=bool)
+
+    def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: bool) -> FloatArray:
+        """The attractive edge forces that count (eq. (4): all of them)."""
+        return f_a_edge
 
     def step(self, believed: FloatArray, view: TableView, *, travelling: bool,
              active: BoolArray) -> ControlOutput:
@@ -125,31 +138,39 @@ class LeaderlessController:
                                          spring_gain=m.spring_gain, diff=diff, dist=dist)
         if not travelling and self.cfg.run.init_repair:
             repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg)
-        sum_a = sum_by_owner(view.owner, f_a_edge, n)
+        sum_a = sum_by_owner(view.owner, self._attraction(view, f_a_edge, travelling), n)
         sum_r = sum_by_owner(view.owner, f_r_edge, n)
 
+        # Robots with a guidance force: everyone, unless some follow. A slice when all, so the common
+        # leaderless round indexes nothing.
+        has_followers = bool(self.is_follower.any())
+        guided: slice | IntArray = np.flatnonzero(~self.is_follower) if has_followers else slice(None)
         if self.cfg.adaptive.enabled and travelling:
             avr, sd, _ = neighbour_distance_stats(view.owner, dist, n)
-            self.alpha_ratio, self.beta_ratio = update_ratios(
+            self.alpha_ratio, beta = update_ratios(
                 avr, sd, self.alpha_ratio, self.beta_ratio, self.cfg.adaptive, rd, rc)
+            # Table III adapts alpha only; beta_G/beta_T belongs to robots with a guidance force.
+            self.beta_ratio = np.where(self.is_follower, self.beta_ratio, beta) if has_followers else beta
         alpha_a, alpha_r = weights_from_ratio(self.alpha_ratio)
         f_t = topology_force(sum_a, sum_r, alpha_a, alpha_r)
 
+        f_g = np.zeros((n, 3))
+        f_rs = f_t.copy()
         newly = np.zeros(0, dtype=np.int64)
         if travelling:
-            self.next_waypoint = advance_waypoints(believed, self.next_waypoint, wp,
-                                                   rule=m.waypoint_rule, radius_m=m.waypoint_radius_m)
+            know: slice | IntArray = slice(None) if self.knows_path.all() else np.flatnonzero(self.knows_path)
+            self.next_waypoint[know] = advance_waypoints(
+                believed[know], self.next_waypoint[know], wp, rule=m.waypoint_rule,
+                radius_m=m.waypoint_radius_m)
             newly = self._arrivals(believed, view, dist, active)
+            nxt = self.next_waypoint[guided]
             if m.lateral_gain >= 1.0:
-                f_g = guidance_force(believed, wp[self.next_waypoint], m.guidance_cap_m)
+                f_g[guided] = guidance_force(believed[guided], wp[nxt], m.guidance_cap_m)
             else:
-                f_g = lane_guidance_force(believed, wp[self.next_waypoint - 1], wp[self.next_waypoint],
-                                          m.lateral_gain, m.guidance_cap_m)
-            beta_g, beta_t = weights_from_ratio(self.beta_ratio)
-            f_rs = resultant_force(f_g, f_t, beta_g, beta_t)
-        else:
-            f_g = np.zeros((n, 3))
-            f_rs = f_t.copy()
+                f_g[guided] = lane_guidance_force(believed[guided], wp[nxt - 1], wp[nxt], m.lateral_gain,
+                                                  m.guidance_cap_m)
+            beta_g, beta_t = weights_from_ratio(self.beta_ratio[guided])
+            f_rs[guided] = resultant_force(f_g[guided], f_t[guided], beta_g, beta_t)
         vel = velocity_from_force(f_rs, m.v_max_mps, m.force_scale_m)
         if self.cfg.swarm.dimensions == 2:
             vel[:, 2] = 0.0
@@ -165,7 +186,8 @@ class LeaderlessController:
         return newly
 
     def _at_destination(self, believed: FloatArray) -> BoolArray:
-        """Stopping rule 1, for robots that know the path: on the last leg and at (or past) T."""
+        """Stopping rule 1, for robots that know the path: on the last leg and at (or past) T.
+        Followers do not use it: only robots with a guidance force can tell they are at T."""
         last = self.path.n_waypoints - 1
         on_last_leg = self.next_waypoint == last
         off_t = believed - self.path.destination
@@ -178,13 +200,19 @@ class LeaderlessController:
             seg = self.path.destination - self.path.waypoints[-2]
             off = believed - self.path.destination
             at_t |= off @ seg >= -radius * float(np.linalg.norm(seg))
-        return at_t & on_last_leg
+        return at_t & on_last_leg & ~self.is_follower
 
     def _near_arrived(self, view: TableView, dist: FloatArray) -> BoolArray:
         """Stopping rule 2: the own table holds an arrived neighbour within ``stop_distance_m``."""
         # Arrived robots only ever stand around T, so hearing one close by means "I am there too",
-        # whatever intermediate waypoint a crowd kept this robot from passing.
+        # whatever intermediate waypoint a crowd kept this robot from passing. A follower closes on an
+        # arrived neighbour by the spring alone, whose pull vanishes at Rd: it would approach Rd for ever
+        # and never be within it. So a follower stops within Th1 beyond ``stop_distance_m`` — Table
+        # II's own tolerance for "at the desired distance".
+        limit: float | FloatArray = self.stop_distance_m
+        if self.is_follower.any():
+            limit = limit + np.where(self.is_follower[view.owner], self.cfg.adaptive.th1_m, 0.0)
         near_arrived = np.zeros(self.n, dtype=bool)
-        close = view.arrived & (dist <= self.stop_distance_m)
+        close = view.arrived & (dist <= limit)
         near_arrived[view.owner[close]] = True
         return near_arrived
