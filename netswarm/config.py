@@ -496,17 +496,22 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
         raise ScenarioError(_format_error(err)) from None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a TOML scenario file."""
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """The table in TOML file ``path`` (a ``what``: "scenario", "sweep file"), or a one-line
+    :class:`ScenarioError` naming the file: unreadable, not UTF-8, or malformed."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as err:
-        raise ScenarioError(f"{p}: cannot read scenario ({err.strerror})") from None
+        raise ScenarioError(f"{p}: cannot read {what} ({err.strerror})") from None
     except UnicodeDecodeError:
         raise ScenarioError(f"{p}: not a UTF-8 text file") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{p}: malformed TOML ({err})") from None
-    return parse_scenario(data)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file."""
+    return parse_scenario(read_toml(path, "scenario"))

@@ -44,7 +44,6 @@ import os
 import re
 import signal
 import time
-import tomllib
 import traceback as tb_mod
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -53,7 +52,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from netswarm.config import Scenario, ScenarioError, load_scenario, parse_scenario
+from netswarm.config import Scenario, ScenarioError, load_scenario, parse_scenario, read_toml
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -269,16 +268,7 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep TOML file (its name defaults to the file's stem)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ScenarioError(f"{p}: cannot read sweep file ({err.strerror})") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{p}: not a UTF-8 text file") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{p}: malformed TOML ({err})") from None
+    data = read_toml(p, "sweep file")
     return dataclasses.replace(parse_sweep(data, base_dir=p.parent, default_name=p.stem), source=p)
 
 
