@@ -425,15 +425,20 @@ class Scenario(_Frozen):
     obstacles: ObstaclesConfig = ObstaclesConfig()
     run: RunConfig = RunConfig()
 
-    def deployment_radius_m(self) -> float:
-        """Radius around ``path.source`` the initial swarm occupies (``world.deployment``'s disc/ball)."""
+    def deployment_spacing_m(self) -> float:
+        """Mean spacing of the initial swarm: ``swarm.deploy_spacing_m``, else Rd on the lattice and
+        0.8 Rd for a random deployment (docs/paper-notes.md, "Initialisation")."""
         sw = self.swarm
-        spacing = sw.deploy_spacing_m or (self.motion.desired_distance_m if sw.deployment == "lattice"
-                                          else 0.8 * self.motion.desired_distance_m)
-        n = sw.n_robots
-        k = math.sqrt(n / math.pi) if sw.dimensions == 2 else (3.0 * n / (4.0 * math.pi)) ** (1.0 / 3.0)
+        rd = self.motion.desired_distance_m
+        return sw.deploy_spacing_m or (rd if sw.deployment == "lattice" else 0.8 * rd)
+
+    def deployment_radius_m(self) -> float:
+        """Radius around ``path.source`` the initial swarm occupies, with one spacing to spare."""
+        from netswarm.world.deployment import deployment_radius_m  # imports networkx: only when asked
+
+        spacing = self.deployment_spacing_m()
         # Lattice points fill the same density; one spacing more covers the outermost ring.
-        return spacing * (k + 1.0)
+        return deployment_radius_m(self.swarm.n_robots, self.swarm.dimensions, spacing) + spacing
 
     @model_validator(mode="after")
     def _cross_fields(self) -> Scenario:

@@ -28,7 +28,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.config import Scenario
 from netswarm.geometry.obstacles import Cylinder, Obstacles, bypass_angle_rad, obstacle_avoidance_efficiency
+from netswarm.obstacles_config import HandRule
 from netswarm.radio.packets import Role
 
 __all__ = ["ObstacleMetricsAccumulator"]
@@ -68,6 +70,14 @@ class ObstacleMetricsAccumulator:
 
     def __post_init__(self) -> None:
         self.inside_ever = np.zeros(self.n_robots, dtype=bool)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, obstacles: Obstacles) -> ObstacleMetricsAccumulator:
+        """The accumulator a run of ``scenario`` keeps (and a reader of its log rebuilds)."""
+        hand = scenario.obstacles.hand_rule
+        # theta is swept the way the walk goes: left-hand counterclockwise; "shorter": the smaller angle.
+        ccw = None if hand is HandRule.SHORTER else hand is HandRule.LEFT
+        return cls(obstacles, scenario.obstacles.detection_range_m, ccw, scenario.swarm.n_robots)
 
     # ------------------------------------------------------------------------------ walk events
     def on_hit(self, obstacle: int, u: FloatArray, odometer_m: FloatArray) -> None:

@@ -33,7 +33,6 @@ from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
-from netswarm.obstacles_config import HandRule
 from netswarm.protocol.election import ElectionState, step_election
 from netswarm.protocol.hello import broadcast_hello
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
@@ -89,10 +88,10 @@ class _Run:
         rd, rc = scenario.motion.desired_distance_m, scenario.radio.range_m
         if scenario.swarm.deployment == "lattice":
             positions = deploy_lattice(n, dims=scenario.swarm.dimensions, source=self.path.source,
-                                       spacing_m=scenario.swarm.deploy_spacing_m or rd)
+                                       spacing_m=scenario.deployment_spacing_m())
         else:
             positions = deploy(n, dims=scenario.swarm.dimensions, source=self.path.source,
-                               spacing_m=scenario.swarm.deploy_spacing_m or 0.8 * rd, range_m=rc,
+                               spacing_m=scenario.deployment_spacing_m(), range_m=rc,
                                rng=streams.generator("deployment"))
         self.world = WorldState(positions)
         self.env = simpy.Environment()
@@ -145,10 +144,7 @@ class _Run:
             # §III-C: Table IV on top of the controller; a leaderless swarm elects temporary leaders.
             obstacles = obstacles_from_config(scenario.obstacles.shapes)
             self.avoid = ObstacleMotion(scenario, self.path, obstacles)
-            hand = scenario.obstacles.hand_rule
-            self.obstacle_metrics = ObstacleMetricsAccumulator(
-                obstacles, scenario.obstacles.detection_range_m,
-                None if hand is HandRule.SHORTER else hand is HandRule.LEFT, n)
+            self.obstacle_metrics = ObstacleMetricsAccumulator.for_scenario(scenario, obstacles)
             if lc.strategy is Strategy.LEADERLESS:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
@@ -237,7 +233,9 @@ class _Run:
         assert isinstance(ctrl, RoleController)
         was_leader = e.is_leader()
         detects = self.avoid.encounters(believed, ctrl.next_waypoint, alive & ~ctrl.arrived, now)
-        bypassed = np.array([bool(was_leader[i]) and self.avoid.released(i) for i in range(self.n)])
+        bypassed = np.zeros(self.n, dtype=bool)
+        for i in np.flatnonzero(was_leader).tolist():
+            bypassed[i] = self.avoid.released(i)
         res = step_election(
             e, owner=view.owner, nb_claim_leader=view.claim_leader, nb_claim_epoch=view.claim_epoch,
             nb_beat=view.leader_seq, nb_hop=view.hop_index, detects=detects, bypassed=bypassed,

@@ -254,12 +254,8 @@ class Medium:
                     return
                 if not self._has_loss and self._const_delay_s is not None:
                     # The perfect-network case: every candidate hears it, after the one latency.
-                    n = j1 - j0
-                    ctr.in_range += n
-                    ctr.delivered += n
-                    ctr.latency_sum_s += self._const_delay_s * n
-                    ctr.latency_max_s = max(ctr.latency_max_s, self._const_delay_s)
-                    self._schedule(self._const_delay_s, hello, self._kdst[j0:j1])
+                    ctr.in_range += j1 - j0
+                    self._deliver_after(self._const_delay_s, hello, self._kdst[j0:j1])
                     return
             ctr.in_range += j1 - j0
             distance = _EMPTY_F
@@ -339,22 +335,29 @@ class Medium:
             if obs is not None:
                 obs.on_transmit(now, hello, _EMPTY_I, _EMPTY_F, _EMPTY_F)
             return
-        ctr.delivered += n
         delays = self._const_delay_s if self._const_delay_s is not None else self.delay.delays(n)
         if isinstance(delays, float):
-            ctr.latency_sum_s += delays * n
-            if delays > ctr.latency_max_s:
-                ctr.latency_max_s = delays
-            self._schedule(delays, hello, receivers)
+            self._deliver_after(delays, hello, receivers)
             if obs is not None:
                 obs.on_transmit(now, hello, receivers, distance, np.full(n, delays))
             return
+        ctr.delivered += n
         ctr.latency_sum_s += float(delays.sum())
         ctr.latency_max_s = max(ctr.latency_max_s, float(delays.max()))
         for d, r in zip(delays.tolist(), receivers.tolist(), strict=True):
             self._schedule(d, hello, np.array([r], dtype=np.int64))
         if obs is not None:
             obs.on_transmit(now, hello, receivers, distance, delays)
+
+    def _deliver_after(self, delay_s: float, hello: Hello, receivers: IntArray) -> None:
+        """Every one of ``receivers`` gets ``hello`` after the same ``delay_s``: count and schedule it."""
+        ctr = self.counters
+        n = receivers.shape[0]
+        ctr.delivered += n
+        ctr.latency_sum_s += delay_s * n
+        if delay_s > ctr.latency_max_s:
+            ctr.latency_max_s = delay_s
+        self._schedule(delay_s, hello, receivers)
 
     def _schedule(self, delay_s: float, hello: Hello, receivers: IntArray) -> None:
         if delay_s == 0.0:

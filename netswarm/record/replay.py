@@ -29,7 +29,6 @@ from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
-from netswarm.obstacles_config import HandRule
 from netswarm.radio.medium import ChannelCounters, candidate_pairs
 from netswarm.radio.packets import Role
 from netswarm.record.errors import LogError
@@ -192,10 +191,7 @@ class _ObstacleReplay:
         self.acc: ObstacleMetricsAccumulator | None = None
         self.election = sc.leader.strategy is Strategy.LEADERLESS
         if sc.obstacles.shapes:
-            hand = sc.obstacles.hand_rule
-            self.acc = ObstacleMetricsAccumulator(
-                obstacles_from_config(sc.obstacles.shapes), sc.obstacles.detection_range_m,
-                None if hand is HandRule.SHORTER else hand is HandRule.LEFT, sc.swarm.n_robots)
+            self.acc = ObstacleMetricsAccumulator.for_scenario(sc, obstacles_from_config(sc.obstacles.shapes))
         self.claims = 0
         self.released = False
         self.walks: list[tuple[str, dict[str, Any]]] = []

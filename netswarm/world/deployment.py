@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["deploy", "deploy_lattice", "is_biconnected", "rc_graph"]
+__all__ = ["deploy", "deploy_lattice", "deployment_radius_m", "is_biconnected", "rc_graph"]
 
 FloatArray = NDArray[np.float64]
 
@@ -50,13 +50,17 @@ def _sample(n: int, dims: int, radius: float, rng: np.random.Generator) -> Float
     return pts
 
 
+def deployment_radius_m(n: int, dims: int, spacing_m: float) -> float:
+    """Radius of the disc (2-D) or ball (3-D) holding ``n`` robots at one per ``spacing_m``^dims."""
+    return float(spacing_m * (np.sqrt(n / np.pi) if dims == 2 else np.cbrt(3.0 * n / (4.0 * np.pi))))
+
+
 def deploy(n: int, *, dims: int, source: FloatArray, spacing_m: float, range_m: float,
            rng: np.random.Generator, max_draws: int = 2_000) -> FloatArray:
     """N positions around ``source`` forming a biconnected Rc-graph."""
     spacing = spacing_m
     for draw in range(max_draws):
-        # Radius giving one robot per spacing^2 (disc) or spacing^3 (ball) on average.
-        radius = spacing * (np.sqrt(n / np.pi) if dims == 2 else np.cbrt(3.0 * n / (4.0 * np.pi)))
+        radius = deployment_radius_m(n, dims, spacing)
         pts = source + _sample(n, dims, radius, rng)
         if is_biconnected(pts, range_m):
             return pts
