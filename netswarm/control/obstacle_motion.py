@@ -69,7 +69,8 @@ class ObstacleMotion:
         # led_round[i, k]: robot i has gone round obstacle k under a temporary leader.
         self.led_round = np.zeros((scenario.swarm.n_robots, len(obstacles)), dtype=bool)
         self.holdoff_until_s = np.full(scenario.swarm.n_robots, -np.inf)
-        # Distance each walker has covered since its last resume (for the temporary leader's release).
+        # Distance each walker has covered since its last resume at V, or, if it has not hit anything
+        # yet, since it became a walker (for the temporary leader's release); cleared at each hit.
         self.since_resume_m: dict[int, float] = {}
         self._last: dict[int, FloatArray] = {}
 
@@ -157,7 +158,8 @@ class ObstacleMotion:
         return ControlOutput(vel, f_g, out.f_topology, support.force, out.newly_arrived), events
 
     def released(self, robot: int) -> bool:
-        """A temporary leader is done: its walk has resumed and it is ``release_after_m`` past V."""
+        """A temporary leader is done: it is not walking and has covered ``release_after_m`` since it
+        resumed at V — or, a claimant whose walk never started, since it claimed."""
         covered = self.since_resume_m.get(robot)
         return covered is not None and not self.following(robot) and \
             covered >= self.cfg.obstacles.release_after_m
