@@ -32,6 +32,9 @@ from netswarm.radio.packets import NO_HOP
 
 __all__ = ["HopMetricsAccumulator", "true_hop_distances"]
 
+# Above this many robots the search runs on a scipy sparse graph instead of a dense N x N matrix.
+_DENSE_MAX = 256
+
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
@@ -43,12 +46,32 @@ def true_hop_distances(n_robots: int, src: IntArray, dst: IntArray, alive: BoolA
     if not alive[leader]:
         return out
     keep = alive[src] & alive[dst]
-    graph = coo_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])),
-                       shape=(n_robots, n_robots)).tocsr()
-    d = shortest_path(graph, directed=False, unweighted=True, indices=leader)
-    reach = np.isfinite(d)
-    out[reach] = d[reach].astype(np.int64)
-    return out
+    if n_robots > _DENSE_MAX:
+        graph = coo_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])),
+                           shape=(n_robots, n_robots)).tocsr()
+        d = shortest_path(graph, directed=False, unweighted=True, indices=leader)
+        reach = np.isfinite(d)
+        out[reach] = d[reach].astype(np.int64)
+        return out
+    # Breadth-first search on a dense adjacency matrix: at paper scale (N <= a few hundred) building a
+    # scipy sparse graph every control round cost more than the whole control round (profiled: 37 % of a
+    # hierarchical N = 30 run); a frontier step here is one row gather and one any().
+    adj = np.zeros((n_robots, n_robots), dtype=bool)
+    adj[src[keep], dst[keep]] = True
+    adj |= adj.T
+    out[leader] = 0
+    frontier = np.zeros(n_robots, dtype=bool)
+    frontier[leader] = True
+    unseen = np.ones(n_robots, dtype=bool)
+    unseen[leader] = False
+    hops = 0
+    while True:
+        frontier = adj[frontier].any(axis=0) & unseen
+        if not frontier.any():
+            return out
+        hops += 1
+        out[frontier] = hops
+        unseen &= ~frontier
 
 
 class HopMetricsAccumulator:

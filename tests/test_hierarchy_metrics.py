@@ -29,6 +29,26 @@ def test_true_hop_distances_match_networkx_bfs(n, p, seed):
     np.testing.assert_array_equal(got, [want.get(i, NO_HOP) for i in range(n)])
 
 
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(1, 40), p=st.floats(0.0, 0.3), seed=st.integers(0, 10_000),
+       dead=st.sets(st.integers(0, 39)), leader=st.integers(0, 39))
+def test_dense_and_sparse_searches_give_the_same_hops(n, p, seed, dead, leader):
+    import netswarm.hierarchy_metrics as hm
+    graph = nx.gnp_random_graph(n, p, seed=seed)
+    src, dst = _both_ways(list(graph.edges))
+    alive = np.ones(n, dtype=bool)
+    alive[[d for d in dead if d < n]] = False
+    leader %= n
+    dense = true_hop_distances(n, src, dst, alive, leader)
+    saved = hm._DENSE_MAX
+    hm._DENSE_MAX = 0  # force the sparse search
+    try:
+        sparse = true_hop_distances(n, src, dst, alive, leader)
+    finally:
+        hm._DENSE_MAX = saved
+    np.testing.assert_array_equal(dense, sparse)
+
+
 def test_dead_robots_carry_no_route():
     src, dst = _both_ways([(0, 1), (1, 2)])
     alive = np.array([True, False, True])
