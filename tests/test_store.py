@@ -154,3 +154,17 @@ def test_export_csv_writes_one_line_per_run_with_params_flattened(tmp_path: Path
     assert rows[0]["hop_settle_s"] == "" and rows[0]["timed_out"] == "True"
     assert (rows[-1]["status"], rows[-1]["error"], rows[-1]["travel_time_s"]) == (
         "failed", "RuntimeError: one line", "")
+
+
+def test_prune_deletes_only_this_sweeps_rows_the_file_no_longer_produces(tmp_path: Path) -> None:
+    old = _specs()
+    new = expand(parse_sweep({"name": "st", "scenario": {**TINY, "description": "edited base"},
+                              "seeds": 2, "grid": {"swarm.n_robots": [3, 4]}}))
+    other = expand(parse_sweep({"name": "other", "scenario": TINY, "seeds": 1}))
+    assert not {s.key for s in old} & {s.key for s in new}  # an edited base gives every run a new key
+    with Store(tmp_path / "s.sqlite") as store:
+        for spec in old + new + other:
+            store.put_result(spec, _result(spec.seed))
+        assert store.prune("st", {s.key for s in new}) == len(old)
+        assert set(store.statuses("st")) == {s.key for s in new}
+        assert set(store.statuses("other")) == {s.key for s in other}

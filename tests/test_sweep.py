@@ -495,3 +495,50 @@ def test_sweep_points_in_toml_are_run_as_written(tmp_path: Path) -> None:
         {"radio.range_m": 350.0}, {"radio.latency": {"kind": "constant", "delay_s": 0.1}}]
     keys = list(itertools.chain.from_iterable(s.overrides for s in specs))
     assert keys == ["radio.range_m", "radio.latency"]
+
+
+def test_cli_warns_of_stale_rows_and_prune_deletes_them(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "s.toml"
+    f.write_text('name = "s"\nseeds = 1\n[scenario]\nswarm.n_robots = 3\npath.length_m = 1000.0\n'
+                 'run.max_time_s = 300.0\n', encoding="utf-8")
+    store = tmp_path / "s.sqlite"
+    current = expand(load_sweep(f))
+    # The same sweep name run from an older base scenario: its key is not one of the file's runs.
+    stale = expand(_sweep(name="s", seeds=1, scenario={**TINY, "description": "older base"}))
+    with Store(store) as s:
+        for spec in current + stale:
+            s.put_result(spec, run_one(spec.scenario, spec.seed))
+    # Every run of the file is finished, so no cluster starts; the stale row is reported, then pruned.
+    assert main(["sweep", str(f), "--store", str(store)]) == 0
+    assert "1 rows of this sweep in" in capsys.readouterr().err
+    assert main(["sweep", str(f), "--store", str(store), "--prune"]) == 0
+    assert "pruned 1 stale rows" in capsys.readouterr().err
+    with Store(store) as s:
+        assert set(s.statuses("s")) == {spec.key for spec in current}
+
+
+def test_cli_reuse_copies_runs_with_the_same_scenario_and_seed_from_another_store(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    body = 'seeds = 2\n[scenario]\nswarm.n_robots = 3\npath.length_m = 1000.0\nrun.max_time_s = 300.0\n'
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text(f'name = "a"\n{body}', encoding="utf-8")
+    # Another sweep whose one point is a's scenario spelled differently (the default GPS model).
+    b.write_text(f'name = "b"\n{body}[grid]\n"faults.gps" = [{{ kind = "none" }}]\n', encoding="utf-8")
+    store_a, store_b = tmp_path / "a.sqlite", tmp_path / "b.sqlite"
+    with Store(store_a) as s:
+        for spec in expand(load_sweep(a)):
+            s.put_result(spec, run_one(spec.scenario, spec.seed))
+    # Every run of b is in a, so nothing is simulated and no cluster starts.
+    assert main(["sweep", str(b), "--store", str(store_b), "--reuse", str(store_a)]) == 0
+    assert "2 runs copied" in capsys.readouterr().err
+    with Store(store_a) as sa, Store(store_b) as sb:
+        got = {r["seed"]: r for r in sb.rows(sweep="b")}
+        want = {r["seed"]: r for r in sa.rows(sweep="a")}
+    assert sorted(got) == [1, 2]
+    for seed, row in got.items():
+        assert row["extra"]["reused_from"] == f"{store_a}#{want[seed]['run_key']}"
+        assert row["travel_time_s"] == want[seed]["travel_time_s"]
+        assert row["params"] == {"faults.gps": {"kind": "none"}}
+    assert main(["sweep", str(b), "--store", str(store_b), "--reuse", str(tmp_path / "no.sqlite")]) == 2
+    assert "--reuse: " in capsys.readouterr().err

@@ -7,6 +7,14 @@ bar (runs done / total, failures, time left) and prints a summary. A failed or d
 sweep or change the exit status; the next invocation retries it. Ctrl-C (or SIGTERM) cancels the
 outstanding runs and exits with 130; every finished row stays.
 
+Run keys hash the resolved base scenario, so after the sweep file or the scenario model changes the old
+rows no longer match; the sweep says how many such stale rows of its name the store holds, and
+``--prune`` deletes them before running (figures and exports read every row of a store).
+
+``--reuse OTHER.sqlite`` (repeatable) first copies, for each run not yet finished, a finished row of
+OTHER with the same scenario and seed (:func:`~netswarm.experiments.sweep.run_fingerprint`): runs are
+deterministic, so it is the same run, provided OTHER was made by the same simulator code.
+
 ``netswarm sweep [SWEEP.toml] --export FILE.csv [--store PATH]`` runs nothing: it writes the store (that
 sweep's rows, or every row without a sweep file) as a flat CSV, one line per run.
 """
@@ -33,6 +41,7 @@ from netswarm.experiments.sweep import (
     execute,
     expand,
     load_sweep,
+    run_fingerprint,
     runs_per_minute,
 )
 
@@ -64,6 +73,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--export", type=Path, default=None, metavar="CSV",
                    help="write the store as CSV (one line per run) and run nothing")
+    p.add_argument("--reuse", type=Path, action="append", default=[], metavar="STORE",
+                   help="copy a finished row of STORE (repeatable) for any run with the same scenario and "
+                        "seed instead of simulating it; only for stores made by the same code")
+    p.add_argument("--prune", action="store_true",
+                   help="first delete this sweep's rows that the file no longer produces (stale rows)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
@@ -110,8 +124,26 @@ def _run(args: argparse.Namespace) -> int:
         raise StoreError(f"--store: {store_path} exists and is not a file")
     if store_path.is_file():
         with Store(store_path) as peek:
+            if args.prune:
+                gone = peek.prune(sweep.name, keys)
+                if gone and not args.quiet:
+                    print(f"{sweep.name}: pruned {gone} stale rows", file=sys.stderr)
             already = len(peek.finished_keys() & keys)
+            stale = sum(1 for k in peek.statuses(sweep.name) if k not in keys)
+            if stale and not args.quiet:
+                print(f"{sweep.name}: {stale} rows of this sweep in {store_path} are not runs of this file "
+                      "(an older sweep file or scenario model); --prune deletes them", file=sys.stderr)
+    for other in args.reuse:
+        if not other.is_file():
+            raise StoreError(f"--reuse: {other}: no such store")
     t0 = time.perf_counter()
+    if args.reuse and already < len(specs):
+        with Store(store_path) as store:
+            copied = _reuse(specs, store, args.reuse)
+        already += copied
+        if not args.quiet:
+            print(f"{sweep.name}: {copied} runs copied from {', '.join(map(str, args.reuse))}",
+                  file=sys.stderr)
     with contextlib.ExitStack() as stack:
         client = None
         if already < len(specs):
@@ -137,6 +169,26 @@ def _run(args: argparse.Namespace) -> int:
         if not args.quiet:
             _summary(report, specs, store, store_path, time.perf_counter() - t0)
     return 0
+
+
+def _reuse(specs: list[RunSpec], store: Store, others: list[Path]) -> int:
+    """Copy into ``store`` every run of ``specs`` it lacks that another store holds as finished under the
+    same fingerprint (scenario and seed); the copy's ``extra`` names the row it came from."""
+    done = store.finished_keys()
+    wanted = {run_fingerprint(s.scenario): s for s in specs if s.key not in done}
+    copied = 0
+    for path in others:
+        with Store(path) as other:
+            for row in other.rows(status="finished"):
+                spec = wanted.pop(run_fingerprint(row["scenario"]), None)
+                if spec is None:
+                    continue
+                record = {m: row[m] for m in other.metrics}
+                record.update(wall_time_s=row["wall_time_s"], events=row["events"], version=row["version"],
+                              **row["extra"], reused_from=f"{path}#{row['run_key']}")
+                store.put_result(spec, record)
+                copied += 1
+    return copied
 
 
 class _Progress:

@@ -181,6 +181,18 @@ class Store:
         with self._tx():
             self._db.execute(sql, [row[c] for c in cols])
 
+    def prune(self, sweep: str, keep: Iterable[str]) -> int:
+        """Delete the rows of ``sweep`` whose key is not in ``keep``; how many went.
+
+        A sweep's run keys hash its resolved base scenario, so editing the sweep file or a scenario model
+        that gained a field gives every run a new key, and the old rows would otherwise sit beside the
+        new ones under the same sweep name.
+        """
+        stale = [k for k in self.statuses(sweep) if k not in set(keep)]
+        with self._tx():
+            self._db.executemany("DELETE FROM runs WHERE run_key = ?", [(k,) for k in stale])
+        return len(stale)
+
     # ------------------------------------------------------------------------------- reading
     def finished_keys(self) -> set[str]:
         return {r[0] for r in self._db.execute("SELECT run_key FROM runs WHERE status = 'finished'")}

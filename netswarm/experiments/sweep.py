@@ -72,6 +72,7 @@ __all__ = [
     "expand",
     "load_sweep",
     "parse_sweep",
+    "run_fingerprint",
     "run_one",
     "runs_per_minute",
     "submission_order",
@@ -93,6 +94,16 @@ def canonical_json(value: Any) -> str:
 
 def _digest(value: Any, length: int) -> str:
     return hashlib.sha256(canonical_json(value).encode("ascii")).hexdigest()[:length]
+
+
+def run_fingerprint(scenario: Mapping[str, Any]) -> str:
+    """What a run simulates: its resolved scenario with the seed, less the labels (name, description).
+
+    Two runs with one fingerprint are the same run, bit for bit, when made by the same simulator code:
+    this is what lets ``netswarm sweep --reuse`` take a row from another sweep's store instead of
+    simulating it again (e.g. Fig. 11's no-GPS-error points are Fig. 8's runs).
+    """
+    return _digest({k: v for k, v in scenario.items() if k not in ("name", "description")}, 32)
 
 
 # --------------------------------------------------------------------------------------------- file
