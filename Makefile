@@ -20,7 +20,7 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check netswarm tests analysis
-	$(BIN)/mypy netswarm
+	$(BIN)/mypy netswarm analysis
 
 bench: $(STAMP)
 	$(BIN)/python analysis/bench.py

@@ -12,6 +12,7 @@ Stores and the sweep files that fill them:
 =====================  ==================================================
 fig8.sqlite            scenarios/paper/sweep_fig8.toml
 fig9.sqlite            scenarios/paper/sweep_fig9.toml
+fig9_loss10.sqlite     scenarios/paper/sweep_fig9_loss10.toml (optional: Fig. 9 at 10 % loss)
 fig10b.sqlite          scenarios/paper/sweep_fig10b.toml
 fig11.sqlite           scenarios/paper/sweep_fig11.toml
 fig12.sqlite           scenarios/paper/sweep_fig12.toml (plus one recorded re-run, analysis/fig12_failure.py)
@@ -206,7 +207,8 @@ def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
     return _save(fig, out, "fig8.png")
 
 
-def fig9(rows: list[Row], out: Path, summary: Summary) -> Path:
+def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
+         network: str = "perfect network") -> Path:
     plt = _plt()
     fig, axes = plt.subplots(3, 4, figsize=(16, 10))
     table: list[list[Any]] = []
@@ -232,12 +234,26 @@ def fig9(rows: list[Row], out: Path, summary: Summary) -> Path:
                           h["travel_distance_m"].get(n, nan), e["travel_distance_m"].get(n, nan),
                           diff_ci(e["travel_distance_m"].get(n, nan), h["travel_distance_m"].get(n, nan)),
                           h["travel_efficiency"].get(n, nan), e["travel_efficiency"].get(n, nan),
-                          h["travel_variance_index"].get(n, nan), e["travel_variance_index"].get(n, nan)])
-    fig.suptitle("Fig. 9: collective motion with a leader, hierarchical vs egalitarian (95 % CI over seeds)")
-    summary.table("Fig. 9 (with a leader; saved = egalitarian - hierarchical)",
+                          h["travel_variance_index"].get(n, nan), e["travel_variance_index"].get(n, nan),
+                          _worst(sel, n, "member_loss", max), _worst(sel, n, "connected_fraction", min),
+                          _worst([r for r in sel if p(r, "leader.strategy") == "hierarchical"], n,
+                                 "hop_correct_fraction", min)])
+    fig.suptitle(f"Fig. 9: collective motion with a leader, hierarchical vs egalitarian, {network} "
+                 "(95 % CI over seeds)")
+    summary.table(f"Fig. 9, {network} (with a leader; saved = egalitarian - hierarchical)",
                   ["path", "N", "all arrived h / e", "T hier", "T egal", "T saved", "L hier", "L egal",
-                   "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal"], table)
-    return _save(fig, out, "fig9.png")
+                   "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal", "member loss (max)",
+                   "connected (min)", "hop ok hier (min)"], table)
+    return _save(fig, out, f"{name}.png")
+
+
+def _worst(rows: list[Row], n: int, key: str, pick: Callable[..., Any]) -> str:
+    """The worst value of ``key`` over the runs of size ``n`` (both strategies), or a dash."""
+    vals = [float(r[key]) for r in rows if _n_of(r) == n and not _isnan(r[key])]
+    if not vals:
+        return "—"
+    v = pick(vals)
+    return f"{v:.0f}" if key == "member_loss" else f"{v:.4f}"
 
 
 def fig10b(rows: list[Row], out: Path, summary: Summary) -> Path:
@@ -470,6 +486,9 @@ def draw_all(store_dir: Path, out: Path, *, fig12_rerun: bool = True) -> tuple[l
             written.append(fn(rows[name], out, summary))
         else:
             skipped.append(f"{name}: no {name}.sqlite with finished runs")
+    if rows.get("fig9_loss10"):
+        written.append(fig9(rows["fig9_loss10"], out, summary, name="fig9_loss10",
+                            network="10 % Bernoulli loss, 50 ms latency"))
     if rows.get("fig12") and fig12_rerun:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import fig12_failure
@@ -487,8 +506,8 @@ def draw_all(store_dir: Path, out: Path, *, fig12_rerun: bool = True) -> tuple[l
                       [[k, by[k].n, by[k], ml[k], tt[k]] for k in sorted(by)])
     elif not rows.get("fig12"):
         skipped.append("fig12: no fig12.sqlite with finished runs")
-    loss_studies = [s for s in (("Bernoulli", rows.get("loss_bernoulli"), _loss_p),
-                                ("Gilbert-Elliott", rows.get("loss_bursty"), _loss_p)) if s[1]]
+    loss_studies = [(label, rows[key], _loss_p) for label, key in
+                    (("Bernoulli", "loss_bernoulli"), ("Gilbert-Elliott", "loss_bursty")) if rows.get(key)]
     if loss_studies:
         written.append(loss_figure(loss_studies, "loss rate (long-run mean)", "Message loss: Bernoulli "
                                    "(solid) vs bursty Gilbert-Elliott (dashed)", out, "loss.png", summary))
