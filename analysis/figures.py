@@ -196,14 +196,18 @@ def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
                           *(ests[m].get(n, Estimate(math.nan, math.nan, 0)) for m, _ in MOTION),
                           group([r for r in sel if _n_of(r) == n], _n_of, "topology_stability").get(
                               n, Estimate(math.nan, math.nan, 0)),
-                          max((int(r["member_loss"]) for r in sel if _n_of(r) == n), default="—")])
+                          max((int(r["member_loss"]) for r in sel if _n_of(r) == n), default="—"),
+                          sum(1 for r in sel if _n_of(r) == n and r["arrived_fraction"] == 1.0),
+                          _worst(sel, n, "connected_fraction", min),
+                          sum(1 for r in sel if _n_of(r) == n and not r["init_biconnected"])])
     axes[2].axhline(0.9, color="0.5", ls=":", lw=1)
     axes[3].axhline(0.99, color="0.5", ls=":", lw=1)
     axes[0].legend()
     fig.suptitle("Fig. 8: collective motion without a leader (95 % CI over seeds; dotted: the paper's "
                  "bounds 0.90 and 0.99)")
     summary.table("Fig. 8 (leaderless)", ["path", "N", "seeds", "T (s)", "L (m)", "E_ff", "L_var", "S_ta",
-                                          "member loss (max)"], table)
+                                          "member loss (max)", "runs all arrived", "connected (min)",
+                                          "init not biconnected"], table)
     return _save(fig, out, "fig8.png")
 
 
