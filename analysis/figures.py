@@ -222,7 +222,11 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
         per: dict[str, dict[str, dict[Any, Estimate]]] = {}
         for strategy in ("hierarchical", "egalitarian"):
             s_rows = [r for r in sel if p(r, "leader.strategy") == strategy]
-            per[strategy] = {m: group(s_rows, _n_of, m) for m, _ in MOTION}
+            # Motion metrics over the runs in which every robot arrived: a swarm that never reached T
+            # has no travel time, and its E_ff = length / L is meaningless (a jammed run that moved 1 km
+            # in 40 000 s has E_ff = 10). The "all arrived" column counts the rest.
+            done = [r for r in s_rows if r["arrived_fraction"] == 1.0]
+            per[strategy] = {m: group(done, _n_of, m) for m, _ in MOTION}
             per[strategy]["arrived"] = group(s_rows, _n_of, lambda r: float(r["arrived_fraction"] == 1.0))
             for ax, (m, label) in zip(axes[i], MOTION, strict=True):
                 _series(ax, per[strategy][m], ns, strategy)
@@ -244,7 +248,8 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
                                  "hop_correct_fraction", min)])
     fig.suptitle(f"Fig. 9: collective motion with a leader, hierarchical vs egalitarian, {network} "
                  "(95 % CI over seeds)")
-    summary.table(f"Fig. 9, {network} (with a leader; saved = egalitarian - hierarchical)",
+    summary.table(f"Fig. 9, {network} (with a leader; saved = egalitarian - hierarchical; T, L, E_ff "
+                  "and L_var over the runs in which every robot arrived)",
                   ["path", "N", "all arrived h / e", "T hier", "T egal", "T saved", "L hier", "L egal",
                    "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal", "member loss (max)",
                    "connected (min)", "hop ok hier (min)"], table)
