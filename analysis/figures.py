@@ -243,7 +243,9 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
                           diff_ci(e["travel_distance_m"].get(n, nan), h["travel_distance_m"].get(n, nan)),
                           h["travel_efficiency"].get(n, nan), e["travel_efficiency"].get(n, nan),
                           h["travel_variance_index"].get(n, nan), e["travel_variance_index"].get(n, nan),
-                          _worst(sel, n, "member_loss", max), _worst(sel, n, "connected_fraction", min),
+                          *(" / ".join(_worst([r for r in sel if p(r, "leader.strategy") == st], n, key, pick)
+                                       for st in ("hierarchical", "egalitarian"))
+                            for key, pick in (("member_loss", max), ("connected_fraction", min))),
                           _worst([r for r in sel if p(r, "leader.strategy") == "hierarchical"], n,
                                  "hop_correct_fraction", min)])
     fig.suptitle(f"Fig. 9: collective motion with a leader, hierarchical vs egalitarian, {network} "
@@ -251,8 +253,8 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
     summary.table(f"Fig. 9, {network} (with a leader; saved = egalitarian - hierarchical; T, L, E_ff "
                   "and L_var over the runs in which every robot arrived)",
                   ["path", "N", "all arrived h / e", "T hier", "T egal", "T saved", "L hier", "L egal",
-                   "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal", "member loss (max)",
-                   "connected (min)", "hop ok hier (min)"], table)
+                   "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal", "member loss (max) h / e",
+                   "connected (min) h / e", "hop ok hier (min)"], table)
     return _save(fig, out, f"{name}.png")
 
 

@@ -3,7 +3,9 @@
 Usage: ``python analysis/hierarchy_matrix.py [OVERRIDES_JSON] [--seeds 1 2] [--jsonl FILE]`` prints one
 line per run, then a markdown table of per-point means and the hierarchical saving, e.g.
 ``python analysis/hierarchy_matrix.py '{"radio.loss": [{"kind": "bernoulli", "p": 0.1}]}'``.
-The scenarios are ``scenarios/paper/fig9_*`` with the overrides applied. Runs two at a time (one per core).
+The scenarios are ``scenarios/paper/fig9_*`` (leader at the front) with the overrides applied; the
+centre-leader comparison of docs/hierarchy-results.md is ``'{"leader.choice": "centre"}'``. Runs two at a
+time (one per core). The committed Fig. 9 numbers come from ``scenarios/paper/sweep_fig9.toml`` instead.
 """
 
 from __future__ import annotations
