@@ -220,8 +220,9 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
         sel = [r for r in rows if p(r, "path.kind") == path]
         ns = sorted({_n_of(r) for r in sel})
         per: dict[str, dict[str, dict[Any, Estimate]]] = {}
+        of: dict[str, list[Row]] = {}
         for strategy in ("hierarchical", "egalitarian"):
-            s_rows = [r for r in sel if p(r, "leader.strategy") == strategy]
+            s_rows = of[strategy] = [r for r in sel if p(r, "leader.strategy") == strategy]
             # Motion metrics over the runs in which every robot arrived: a swarm that never reached T
             # has no travel time, and its E_ff = length / L is meaningless (a jammed run that moved 1 km
             # in 40 000 s has E_ff = 10). The "all arrived" column counts the rest.
@@ -243,11 +244,9 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
                           diff_ci(e["travel_distance_m"].get(n, nan), h["travel_distance_m"].get(n, nan)),
                           h["travel_efficiency"].get(n, nan), e["travel_efficiency"].get(n, nan),
                           h["travel_variance_index"].get(n, nan), e["travel_variance_index"].get(n, nan),
-                          *(" / ".join(_worst([r for r in sel if p(r, "leader.strategy") == st], n, key, pick)
-                                       for st in ("hierarchical", "egalitarian"))
+                          *(" / ".join(_worst(of[st], n, key, pick) for st in ("hierarchical", "egalitarian"))
                             for key, pick in (("member_loss", max), ("connected_fraction", min))),
-                          _worst([r for r in sel if p(r, "leader.strategy") == "hierarchical"], n,
-                                 "hop_correct_fraction", min)])
+                          _worst(of["hierarchical"], n, "hop_correct_fraction", min)])
     fig.suptitle(f"Fig. 9: collective motion with a leader, hierarchical vs egalitarian, {network} "
                  "(95 % CI over seeds)")
     summary.table(f"Fig. 9, {network} (with a leader; saved = egalitarian - hierarchical; T, L, E_ff "
@@ -259,7 +258,7 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
 
 
 def _worst(rows: list[Row], n: int, key: str, pick: Callable[..., Any]) -> str:
-    """The worst value of ``key`` over the runs of size ``n`` (both strategies), or a dash."""
+    """The worst (``pick``) value of ``key`` over the runs of ``rows`` with ``n`` robots, or a dash."""
     vals = [float(r[key]) for r in rows if _n_of(r) == n and not _isnan(r[key])]
     if not vals:
         return "—"

@@ -188,7 +188,8 @@ class Store:
         that gained a field gives every run a new key, and the old rows would otherwise sit beside the
         new ones under the same sweep name.
         """
-        stale = [k for k in self.statuses(sweep) if k not in set(keep)]
+        wanted = set(keep)
+        stale = [k for k in self.statuses(sweep) if k not in wanted]
         with self._tx():
             self._db.executemany("DELETE FROM runs WHERE run_key = ?", [(k,) for k in stale])
         return len(stale)
