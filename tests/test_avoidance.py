@@ -103,6 +103,11 @@ def test_apply_support_force_without_obstacles_is_identity():
 
 
 # ------------------------------------------------------------------------------ leader's walk
+def _params(**overrides: object) -> BoundaryParams:
+    """The walk's settings of an ``[obstacles]`` table with ``overrides`` (3-D swarm)."""
+    return BoundaryParams.from_config(ObstaclesConfig(**overrides))
+
+
 def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
     """Kinematic loop: the boundary direction while following, else straight at the next waypoint."""
     pos = np.array(waypoints[0] if start is None else start, dtype=float)
@@ -128,7 +133,7 @@ def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
 
 
 def test_leader_walks_round_a_circle_across_its_segment_and_resumes_at_v_beyond_it():
-    track, events, _ = _walk(CIRCLE, LINE, BoundaryParams())
+    track, events, _ = _walk(CIRCLE, LINE, _params())
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
     u, v = events[0][1], events[1][1]
     assert np.linalg.norm(u - CENTRE) == pytest.approx(560.0, abs=STEP_M)  # U at D from the surface
@@ -141,7 +146,7 @@ def test_leader_walks_round_a_circle_across_its_segment_and_resumes_at_v_beyond_
 
 @pytest.mark.parametrize(("hand", "side"), [(HandRule.LEFT, -1.0), (HandRule.RIGHT, 1.0)])
 def test_left_hand_rule_goes_counterclockwise_and_right_hand_clockwise(hand, side):
-    track, _, _ = _walk(CIRCLE, LINE, BoundaryParams(hand_rule=hand))
+    track, _, _ = _walk(CIRCLE, LINE, _params(hand_rule=hand))
     beside = np.abs(track[:, 0] - CENTRE[0]) < 100.0  # abreast of the obstacle
     assert beside.any()
     assert (np.sign(track[beside, 1]) == side).all()
@@ -149,7 +154,7 @@ def test_left_hand_rule_goes_counterclockwise_and_right_hand_clockwise(hand, sid
 
 def test_shorter_hand_rule_passes_on_the_side_away_from_the_centre():
     obs = Obstacles((Cylinder(np.array([2000.0, 80.0, 0.0]), 300.0),))  # centre north of the line
-    track, events, _ = _walk(obs, LINE, BoundaryParams(hand_rule=HandRule.SHORTER))
+    track, events, _ = _walk(obs, LINE, _params(hand_rule=HandRule.SHORTER))
     assert events[-1][0] is BoundaryEvent.RESUME
     beside = np.abs(track[:, 0] - 2000.0) < 100.0
     assert beside.any()
@@ -158,7 +163,7 @@ def test_shorter_hand_rule_passes_on_the_side_away_from_the_centre():
 
 def test_waypoint_inside_the_obstacle_is_skipped_after_coming_back_to_u():
     waypoints = np.array([[0.0, 0.0, 0.0], CENTRE, [5000.0, 0.0, 0.0]])  # P_{i+1} inside
-    track, events, idx = _walk(CIRCLE, waypoints, BoundaryParams(rejoin=RejoinRule.SEGMENT))
+    track, events, idx = _walk(CIRCLE, waypoints, _params(rejoin=RejoinRule.SEGMENT))
     kinds = [e for e, _, _ in events]
     assert kinds == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
     u, back = events[0][1], events[1][1]
@@ -172,7 +177,7 @@ def test_waypoint_inside_the_obstacle_is_skipped_after_coming_back_to_u():
 def test_loop_is_detected_when_the_walk_started_closer_than_the_standoff():
     # A temporary leader may take over already 100 m from the wall: its U is not on the walk's curve.
     waypoints = np.array([[0.0, 0.0, 0.0], CENTRE, [5000.0, 0.0, 0.0]])
-    track, events, _ = _walk(CIRCLE, waypoints, BoundaryParams(rejoin=RejoinRule.SEGMENT),
+    track, events, _ = _walk(CIRCLE, waypoints, _params(rejoin=RejoinRule.SEGMENT),
                              start=[1600.0, 0.0, 0.0])
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
     assert CIRCLE.nearest(track).distance_m.min() > 99.0
@@ -180,7 +185,7 @@ def test_loop_is_detected_when_the_walk_started_closer_than_the_standoff():
 
 def test_path_rejoin_skips_every_waypoint_inside_without_looping():
     dense = np.stack([np.linspace(0.0, 5000.0, 26), np.zeros(26), np.zeros(26)], axis=1)  # every 200 m
-    track, events, _ = _walk(CIRCLE, dense, BoundaryParams())
+    track, events, _ = _walk(CIRCLE, dense, _params())
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
     v, resume_idx = events[1][1], events[1][2]
     assert v[0] > 2300.0
@@ -190,7 +195,7 @@ def test_path_rejoin_skips_every_waypoint_inside_without_looping():
 
 def test_destination_inside_the_obstacle_is_reported_unreachable():
     waypoints = np.array([[0.0, 0.0, 0.0], CENTRE])
-    _, events, _ = _walk(CIRCLE, waypoints, BoundaryParams(), max_steps=800)
+    _, events, _ = _walk(CIRCLE, waypoints, _params(), max_steps=800)
     kinds = [e for e, _, _ in events]
     assert kinds[0] is BoundaryEvent.HIT
     assert BoundaryEvent.UNREACHABLE in kinds
@@ -199,20 +204,20 @@ def test_destination_inside_the_obstacle_is_reported_unreachable():
 
 def test_obstacle_beside_the_path_is_no_encounter():
     obs = Obstacles((Cylinder(np.array([2000.0, 400.0, 0.0]), 300.0),))  # 100 m from the line
-    track, events, _ = _walk(obs, LINE, BoundaryParams())
+    track, events, _ = _walk(obs, LINE, _params())
     assert events == []
     assert np.linalg.norm(track[-1] - LINE[-1]) <= STEP_M
 
 
 def test_free_robot_without_obstacles_keeps_its_controller():
-    step = boundary_step(FREE, np.zeros(3), LINE, 1, Obstacles(), BoundaryParams())
+    step = boundary_step(FREE, np.zeros(3), LINE, 1, Obstacles(), _params())
     assert step.direction is None and step.next_index == 1 and step.event is None
 
 
 def test_following_direction_is_unit_and_never_points_into_the_obstacle():
     state, pos = FREE, np.array([1400.0, 0.0, 0.0])
     for _ in range(300):
-        step = boundary_step(state, pos, LINE, 1, CIRCLE, BoundaryParams())
+        step = boundary_step(state, pos, LINE, 1, CIRCLE, _params())
         state = step.state
         if step.direction is None:
             break
@@ -226,7 +231,7 @@ def test_following_direction_is_unit_and_never_points_into_the_obstacle():
 # ------------------------------------------------------------------------------ 3-D
 def test_sphere_head_on_is_passed_in_the_horizontal_plane():
     obs = Obstacles((Sphere(CENTRE, 300.0),))
-    track, events, _ = _walk(obs, LINE, BoundaryParams())
+    track, events, _ = _walk(obs, LINE, _params())
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
     np.testing.assert_allclose(track[:, 2], 0.0, atol=1e-9)
     assert obs.nearest(track).distance_m.min() > 250.0
@@ -234,7 +239,7 @@ def test_sphere_head_on_is_passed_in_the_horizontal_plane():
 
 def test_sphere_above_the_line_is_passed_underneath_with_the_shorter_rule():
     obs = Obstacles((Sphere(CENTRE + np.array([0.0, 0.0, 50.0]), 300.0),))
-    track, events, _ = _walk(obs, LINE, BoundaryParams(hand_rule=HandRule.SHORTER))
+    track, events, _ = _walk(obs, LINE, _params(hand_rule=HandRule.SHORTER))
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
     assert track[:, 2].min() < -400.0 and track[:, 2].max() < 1.0
     np.testing.assert_allclose(track[:, 1], 0.0, atol=1e-9)  # stays in the vertical following plane
@@ -243,7 +248,7 @@ def test_sphere_above_the_line_is_passed_underneath_with_the_shorter_rule():
 
 def test_horizontal_following_plane_goes_round_a_sphere_above_the_line_not_under_it():
     obs = Obstacles((Sphere(CENTRE + np.array([0.0, 0.0, 50.0]), 300.0),))
-    track, events, _ = _walk(obs, LINE, BoundaryParams(horizontal=True))
+    track, events, _ = _walk(obs, LINE, _params(follow_plane=FollowPlane.HORIZONTAL))
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
     np.testing.assert_allclose(track[:, 2], 0.0, atol=1e-9)
     assert track[:, 1].min() < -400.0  # left-hand rule: round the south side
@@ -253,7 +258,7 @@ def test_horizontal_following_plane_goes_round_a_sphere_above_the_line_not_under
 def test_yawed_box_in_3d_is_walked_round_and_left_at_the_segment():
     obs = Obstacles((Box(CENTRE + np.array([0.0, 30.0, 0.0]), np.array([300.0, 200.0, 100.0]), 0.3),))
     line = np.array([[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]])
-    track, events, _ = _walk(obs, line, BoundaryParams())
+    track, events, _ = _walk(obs, line, _params())
     assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
     v = events[1][1]
     assert abs(v[1]) < 1e-6 and abs(v[2]) < 1e-6

@@ -144,16 +144,17 @@ class BoundaryEvent(StrEnum):
 
 @dataclass(frozen=True)
 class BoundaryParams:
-    """The walk's settings (fields as in :class:`ObstaclesConfig`); ``horizontal`` forces the following
-    plane to be horizontal (a 2-D swarm, or ``follow_plane = "horizontal"``)."""
+    """The walk's settings (fields as in :class:`ObstaclesConfig`, whose defaults are the only ones: build
+    it with :meth:`from_config`); ``horizontal`` forces the following plane to be horizontal (a 2-D swarm,
+    or ``follow_plane = "horizontal"``)."""
 
-    detection_range_m: float = 260.0
-    standoff_m: float | None = None
-    hand_rule: HandRule = HandRule.LEFT
-    rejoin: RejoinRule = RejoinRule.PATH
-    rejoin_tolerance_m: float = 5.0
-    loop_radius_m: float | None = None
-    horizontal: bool = False
+    detection_range_m: float
+    standoff_m: float | None
+    hand_rule: HandRule
+    rejoin: RejoinRule
+    rejoin_tolerance_m: float
+    loop_radius_m: float | None
+    horizontal: bool
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig, dimensions: int = 3) -> BoundaryParams:
