@@ -28,16 +28,9 @@ from pathlib import Path
 
 from distributed import Client
 
+from netswarm.experiments.runner import connect, execute, run_one, runs_per_minute
 from netswarm.experiments.store import Store
-from netswarm.experiments.sweep import (
-    RunSpec,
-    connect,
-    execute,
-    expand,
-    parse_sweep,
-    run_one,
-    runs_per_minute,
-)
+from netswarm.experiments.sweep import RunSpec, expand, parse_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 LOSS = [0.0, 0.1, 0.2, 0.3]

@@ -33,17 +33,9 @@ from pathlib import Path
 from typing import Any
 
 from netswarm.config import ScenarioError
+from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
 from netswarm.experiments.store import Store, StoreError, export_csv
-from netswarm.experiments.sweep import (
-    RunSpec,
-    SweepReport,
-    connect,
-    execute,
-    expand,
-    load_sweep,
-    run_fingerprint,
-    runs_per_minute,
-)
+from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
 
 __all__ = ["add_arguments", "sweep_command"]
 
