@@ -20,6 +20,16 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
+from netswarm.faults_config import (
+    FailureConfig,
+    FaultsConfig,
+    GaussianGpsError,
+    GpsErrorConfig,
+    JammedRegionConfig,
+    LossBurstConfig,
+    NoGpsError,
+    UniformGpsError,
+)
 from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
 from netswarm.schema import NonNegativeFloat, PositiveFloat, Probability, Vector3, _Frozen
 
@@ -30,12 +40,19 @@ __all__ = [
     "ConstantLatency",
     "DistanceLoss",
     "ExponentialLatency",
+    "FailureConfig",
+    "FaultsConfig",
+    "GaussianGpsError",
     "GilbertElliottLoss",
+    "GpsErrorConfig",
     "HopRule",
+    "JammedRegionConfig",
     "LatencyConfig",
     "LeaderConfig",
+    "LossBurstConfig",
     "LossConfig",
     "MotionConfig",
+    "NoGpsError",
     "NoLoss",
     "PathConfig",
     "PathKind",
@@ -45,6 +62,7 @@ __all__ = [
     "ScenarioError",
     "Strategy",
     "SwarmConfig",
+    "UniformGpsError",
     "UniformLatency",
     "WaypointRule",
     "load_scenario",
@@ -310,90 +328,6 @@ class LeaderConfig(_Frozen):
     leader_timeout_s: PositiveFloat = 6.0
     epoch_window_s: PositiveFloat = 8.0
     max_hop_index: Annotated[int, Field(ge=1)] | None = None
-
-
-# --------------------------------------------------------------------------------------------- faults
-class NoGpsError(_Frozen):
-    kind: Literal["none"] = "none"
-
-
-class UniformGpsError(_Frozen):
-    """The paper's §IV-D: an error of uniform magnitude in [0, max_m], uniform direction, redrawn for
-    every robot at every control step."""
-
-    kind: Literal["uniform"] = "uniform"
-    max_m: NonNegativeFloat = 5.0
-
-
-class GaussianGpsError(_Frozen):
-    """Independent zero-mean normal error of ``sigma_m`` per axis (per moving axis in 2-D), redrawn for
-    every robot at every control step."""
-
-    kind: Literal["gaussian"] = "gaussian"
-    sigma_m: NonNegativeFloat = 2.0
-
-
-GpsErrorConfig = Annotated[NoGpsError | UniformGpsError | GaussianGpsError, Field(discriminator="kind")]
-
-
-class FailureConfig(_Frozen):
-    """Robots that fail at ``at_s`` seconds after the travel clock starts: the listed ``robots``, or
-    ``count`` live robots drawn at random (never the leader). A failed robot neither moves, sends nor
-    receives."""
-
-    at_s: NonNegativeFloat
-    robots: tuple[Annotated[int, Field(ge=0)], ...] = ()
-    count: Annotated[int, Field(ge=0)] = 0
-
-    @model_validator(mode="after")
-    def _which(self) -> FailureConfig:
-        if bool(self.robots) == bool(self.count):
-            raise ValueError("robots: give exactly one of robots (a list of ids) or count (> 0)")
-        return self
-
-
-class LossBurstConfig(_Frozen):
-    """Every reception between ``start_s`` and ``end_s`` (travel clock) is lost with probability ``p``."""
-
-    start_s: NonNegativeFloat
-    end_s: PositiveFloat
-    p: Probability = 1.0
-
-    @model_validator(mode="after")
-    def _window(self) -> LossBurstConfig:
-        if self.end_s <= self.start_s:
-            raise ValueError(f"end_s: must be after start_s ({self.start_s})")
-        return self
-
-
-class JammedRegionConfig(_Frozen):
-    """A sphere (a vertical cylinder in 2-D) of ``radius_m`` around ``centre`` where no robot receives
-    anything between ``start_s`` and ``end_s`` (travel clock; ``end_s`` omitted: until the end)."""
-
-    centre: Vector3
-    radius_m: PositiveFloat
-    start_s: NonNegativeFloat = 0.0
-    end_s: PositiveFloat | None = None
-
-    @model_validator(mode="after")
-    def _window(self) -> JammedRegionConfig:
-        if self.end_s is not None and self.end_s <= self.start_s:
-            raise ValueError(f"end_s: must be after start_s ({self.start_s})")
-        return self
-
-
-class FaultsConfig(_Frozen):
-    """Fault injection (issue #6; the paper's §IV-D GPS errors and robot failures, plus network faults).
-
-    Times of failures, loss bursts and jamming count from the start of travel (the paper's clock).
-    ``clock_drift_ppm``: each robot's HELLO period is scaled by (1 + d), d uniform in +-drift ppm.
-    """
-
-    gps: GpsErrorConfig = NoGpsError()
-    failures: tuple[FailureConfig, ...] = ()
-    loss_bursts: tuple[LossBurstConfig, ...] = ()
-    jammed: tuple[JammedRegionConfig, ...] = ()
-    clock_drift_ppm: Annotated[float, Field(ge=0.0, lt=1e6)] = 0.0
 
 
 class RunConfig(_Frozen):
