@@ -186,20 +186,21 @@ def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
     table: list[list[Any]] = []
     for path in PATHS:
         sel = [r for r in rows if p(r, "path.kind") == path]
-        ests = {m: group(sel, _n_of, m) for m, _ in MOTION}
+        ests = {m: group(sel, _n_of, m) for m, _ in (*MOTION, ("topology_stability", ""))}
         for ax, (m, label) in zip(axes, MOTION, strict=True):
             _series(ax, ests[m], ns, path)
             ax.set_xlabel("N")
             ax.set_title(label)
+        nan = Estimate(math.nan, math.nan, 0)
         for n in ns:
-            table.append([path, n, ests["travel_time_s"].get(n, Estimate(math.nan, math.nan, 0)).n,
-                          *(ests[m].get(n, Estimate(math.nan, math.nan, 0)) for m, _ in MOTION),
-                          group([r for r in sel if _n_of(r) == n], _n_of, "topology_stability").get(
-                              n, Estimate(math.nan, math.nan, 0)),
-                          max((int(r["member_loss"]) for r in sel if _n_of(r) == n), default="—"),
-                          sum(1 for r in sel if _n_of(r) == n and r["arrived_fraction"] == 1.0),
-                          _worst(sel, n, "connected_fraction", min),
-                          sum(1 for r in sel if _n_of(r) == n and not r["init_biconnected"])])
+            at_n = [r for r in sel if _n_of(r) == n]
+            table.append([path, n, ests["travel_time_s"].get(n, nan).n,
+                          *(ests[m].get(n, nan) for m, _ in MOTION),
+                          ests["topology_stability"].get(n, nan),
+                          max((int(r["member_loss"]) for r in at_n), default="—"),
+                          sum(1 for r in at_n if r["arrived_fraction"] == 1.0),
+                          _worst(at_n, n, "connected_fraction", min),
+                          sum(1 for r in at_n if not r["init_biconnected"])])
     axes[2].axhline(0.9, color="0.5", ls=":", lw=1)
     axes[3].axhline(0.99, color="0.5", ls=":", lw=1)
     axes[0].legend()
@@ -415,9 +416,9 @@ def _loss_p(r: Row) -> float:
     if m["kind"] == "bernoulli":
         return float(m["p"])
     if m["kind"] == "gilbert_elliott":
-        gb, bg = float(m["p_good_to_bad"]), float(m["p_bad_to_good"])
-        pi_bad = gb / (gb + bg)
-        return round(pi_bad * float(m["loss_bad"]) + (1 - pi_bad) * float(m["loss_good"]), 3)
+        from netswarm.config import GilbertElliottLoss
+
+        return round(GilbertElliottLoss.model_validate(m).stationary_loss, 3)
     raise FiguresError(f"loss kind {m['kind']!r} not plotted")
 
 

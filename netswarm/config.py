@@ -107,6 +107,18 @@ class GilbertElliottLoss(_Frozen):
     loss_good: Probability = 0.0
     loss_bad: Probability = 1.0
 
+    @property
+    def stationary_bad(self) -> float:
+        """pi_b = p_gb / (p_gb + p_bg): the long-run share of packets sent in the bad state."""
+        denom = self.p_good_to_bad + self.p_bad_to_good
+        return self.p_good_to_bad / denom if denom > 0 else 0.0
+
+    @property
+    def stationary_loss(self) -> float:
+        """The long-run loss rate, pi_g * loss_good + pi_b * loss_bad."""
+        pb = self.stationary_bad
+        return (1.0 - pb) * self.loss_good + pb * self.loss_bad
+
 
 LossConfig = Annotated[
     NoLoss | BernoulliLoss | DistanceLoss | GilbertElliottLoss, Field(discriminator="kind")

@@ -115,13 +115,11 @@ class GilbertElliottLossModel:
         self._n = n_robots
         self._u = UniformStream(rng)
         self._bad: dict[int, bool] = {}
-        denom = cfg.p_good_to_bad + cfg.p_bad_to_good
-        self.stationary_bad = cfg.p_good_to_bad / denom if denom > 0 else 0.0
+        self.stationary_bad = cfg.stationary_bad
 
     @property
     def stationary_loss(self) -> float:
-        pb = self.stationary_bad
-        return (1.0 - pb) * self.cfg.loss_good + pb * self.cfg.loss_bad
+        return self.cfg.stationary_loss
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
         cfg = self.cfg
