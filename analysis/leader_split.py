@@ -21,11 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial.distance import cdist
 
-from netswarm.config import Strategy, parse_scenario
+from netswarm.config import BernoulliLoss, GilbertElliottLoss, Scenario, Strategy, parse_scenario
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep
+from netswarm.metrics import components
 from netswarm.radio.packets import NO_HOP, Role
 from netswarm.record.recorder import NullRecorder, StepSnapshot
 from netswarm.sim import run
@@ -58,8 +57,7 @@ class Split:
 class SplitWatch(NullRecorder):
     """A recorder that finds the first split of the true graph and follows it for FOLLOW_S."""
 
-    def __init__(self, range_m: float) -> None:
-        self.range_m = range_m
+    def __init__(self) -> None:
         self.last_empty_s = -np.inf
         self.split: Split | None = None
         self._cut = np.zeros(0, dtype=np.int64)
@@ -78,11 +76,10 @@ class SplitWatch(NullRecorder):
         if self.split is None:
             if snap.connected:
                 return
-            alive = np.flatnonzero(snap.alive)
-            pos = snap.true_position[alive]
-            _, label = connected_components(cdist(pos, pos) <= self.range_m, directed=False)
-            mine = label[np.searchsorted(alive, leader)]
-            cut, head = alive[label != mine], alive[label == mine]
+            # The graph snap.connected was decided on: the medium's true Rc pairs among live robots.
+            _, label = components(snap.alive.shape[0], snap.true_src, snap.true_dst, snap.alive)
+            cut = np.flatnonzero(snap.alive & (label != label[leader]))
+            head = np.flatnonzero(snap.alive & (label == label[leader]))
             if cut.size == 0:
                 return
             speed = np.linalg.norm(snap.velocity, axis=1)
@@ -106,23 +103,23 @@ def leader_runs(sweeps: list[Path], seeds: set[int] | None) -> list[RunSpec]:
     return [s for s in specs if seeds is None or s.seed in seeds]
 
 
-def watch(spec: RunSpec) -> Split | None:
-    scenario = parse_scenario(spec.scenario)
-    rec = SplitWatch(scenario.radio.range_m)
+def watch(scenario: Scenario, seed: int) -> Split | None:
+    rec = SplitWatch()
     with contextlib.suppress(_Done):
-        run(scenario, spec.seed, recorder=rec)
+        run(scenario, seed, recorder=rec)
     return rec.split
 
 
-def _label(spec: RunSpec) -> str:
-    loss = spec.scenario["radio"]["loss"]
+def _label(scenario: Scenario) -> str:
+    loss = scenario.radio.loss
     if not loss:
         return "no loss"
     m = loss[0]
-    if m["kind"] == "bernoulli":
-        return f"Bernoulli {m['p']:.0%}"
-    pb = m["p_good_to_bad"] / (m["p_good_to_bad"] + m["p_bad_to_good"])
-    return f"bursty {pb * m['loss_bad'] + (1 - pb) * m['loss_good']:.0%}"
+    if isinstance(m, BernoulliLoss):
+        return f"Bernoulli {m.p:.0%}"
+    if isinstance(m, GilbertElliottLoss):
+        return f"bursty {m.stationary_loss:.0%}"
+    return m.kind
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -138,11 +135,12 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     splits: list[Split] = []
     for spec in specs:
-        sp = watch(spec)
+        scenario = parse_scenario(spec.scenario)
+        sp = watch(scenario, spec.seed)
         if sp is None:
             continue
         splits.append(sp)
-        print(f"| {_label(spec)} | {spec.seed} | {sp.t_s:.0f} | {sp.with_leader} / {sp.cut_off} | "
+        print(f"| {_label(scenario)} | {spec.seed} | {sp.t_s:.0f} | {sp.with_leader} / {sp.cut_off} | "
               f"{sp.cut_off_without_index}, {sp.cut_off_speed_mps:.1f} | {sp.leader_speed_mps:.1f} | "
               f"{'yes' if sp.leader_table_emptied else 'no'} | "
               f"{sp.leader_moved_m:.0f} / {sp.cut_off_moved_m:.0f} | "
