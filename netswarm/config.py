@@ -12,6 +12,7 @@ message is a single line naming the field and the rule it broke, e.g.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import tomllib
 from enum import StrEnum
@@ -34,9 +35,11 @@ from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
 from netswarm.schema import NonNegativeFloat, PositiveFloat, Probability, Vector3, _Frozen
 
 __all__ = [
+    "PROFILES",
     "AdaptiveConfig",
     "AttractionLaw",
     "BernoulliLoss",
+    "Channel",
     "ConstantLatency",
     "DistanceLoss",
     "ExponentialLatency",
@@ -56,10 +59,12 @@ __all__ = [
     "NoLoss",
     "PathConfig",
     "PathKind",
+    "Profile",
     "RadioConfig",
     "RunConfig",
     "Scenario",
     "ScenarioError",
+    "StableRule",
     "Strategy",
     "SwarmConfig",
     "UniformGpsError",
@@ -155,9 +160,25 @@ LatencyConfig = Annotated[
 ]
 
 
+class Channel(StrEnum):
+    """What a robot's neighbour table is filled from (docs/paper-notes.md, "Ideal information").
+
+    ``hello``: netswarm's subject — asynchronous HELLOs every ``hello_period_s`` with jitter, through the
+    loss and latency chain, entries expiring after ``neighbour_timeout_s``. ``ideal``: the paper's own
+    assumption — every robot knows its in-range neighbours' current state at every control round. It is
+    realised with the same machinery: every robot sends a HELLO a microsecond before each control round
+    (period = ``motion.control_period_s``, no jitter, no loss, no latency) and an entry lapses at the
+    first round that does not refresh it. The HELLO timing fields are then not used.
+    """
+
+    HELLO = "hello"
+    IDEAL = "ideal"
+
+
 class RadioConfig(_Frozen):
     """The shared medium and the HELLO protocol (paper §II, §IV-A: one HELLO a second)."""
 
+    channel: Channel = Channel.HELLO
     range_m: PositiveFloat = 300.0
     hello_period_s: PositiveFloat = 1.0
     hello_jitter_s: NonNegativeFloat = 0.05
@@ -169,6 +190,11 @@ class RadioConfig(_Frozen):
     def _jitter_below_period(self) -> RadioConfig:
         if self.hello_jitter_s >= self.hello_period_s:
             raise ValueError(f"hello_jitter_s: must be < hello_period_s ({self.hello_period_s})")
+        if self.channel is Channel.IDEAL:
+            if self.loss:
+                raise ValueError("loss: must be empty when channel = 'ideal' (it loses nothing)")
+            if self.latency != ConstantLatency():
+                raise ValueError("latency: must be zero when channel = 'ideal'")
         return self
 
 
@@ -251,18 +277,32 @@ class MotionConfig(_Frozen):
     attraction: AttractionLaw = AttractionLaw.SPRING
     spring_gain: PositiveFloat | None = None
     force_scale_m: PositiveFloat = 40.0
-    guidance_cap_m: PositiveFloat | None = 100.0
+    guidance_cap_m: PositiveFloat | None = 80.0
     lateral_gain: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
     waypoint_rule: WaypointRule = WaypointRule.PASSED
     waypoint_radius_m: PositiveFloat = 60.0
     arrival_radius_m: PositiveFloat = 30.0
     stop_distance_m: PositiveFloat | None = None
+    stop_slack: Literal["all", "followers"] = "all"
+
+
+class StableRule(StrEnum):
+    """Table II's third condition, "topology is stable and neighbors are strongly connected" (garbled in
+    print as ``SD(i) <= Th_1 and R_1 - Avr(i) > Th_1``; docs/paper-notes.md). Both read SD(i) <= Th3.
+
+    ``desired``: |Avr(i) - Rd| <= Th4 — "reliably maintaining the desired distance", the prose's words.
+    ``range``: Rc - Avr(i) > Th4 — well inside the radio range (netswarm's first reading).
+    """
+
+    DESIRED = "desired"
+    RANGE = "range"
 
 
 class AdaptiveConfig(_Frozen):
     """The self-adaptive mechanism of Table II (ratios alpha_A/alpha_R and beta_G/beta_T)."""
 
     enabled: bool = True
+    stable_rule: StableRule = StableRule.DESIRED
     th1_m: NonNegativeFloat = 10.0
     th2_m: NonNegativeFloat = 10.0
     th3_m: NonNegativeFloat = 15.0
@@ -273,7 +313,7 @@ class AdaptiveConfig(_Frozen):
     initial_alpha_ratio: PositiveFloat = 1.0
     initial_beta_ratio: PositiveFloat = 1.0
     ratio_min: PositiveFloat = 0.5
-    ratio_max: PositiveFloat = 1.5
+    ratio_max: PositiveFloat = 3.0
 
     @model_validator(mode="after")
     def _bounds(self) -> AdaptiveConfig:
@@ -345,13 +385,57 @@ class LeaderConfig(_Frozen):
 class RunConfig(_Frozen):
     """Run length and initialisation. ``init_repair``: during initialisation a robot with a single
     neighbour in its table closes in to ``init_repair_fraction`` Rd of it, to pick up a second one
-    (docs/paper-notes.md, "Initialisation"); off by default, as the committed results were run without."""
+    (docs/paper-notes.md, "Initialisation"); off in the ``original`` profile."""
 
     max_time_s: PositiveFloat = 3_600.0
     init_max_s: NonNegativeFloat = 120.0
     init_min_s: NonNegativeFloat = 3.0
-    init_repair: bool = False
+    init_repair: bool = True
     init_repair_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.5
+
+
+class Profile(StrEnum):
+    """A named set of readings of the paper (docs/paper-notes.md, "Profiles").
+
+    ``fidelity`` (default): the readings that reproduce the paper's own timing under ideal information.
+    ``original``: netswarm's first readings, with which every result before the paper-fidelity work was
+    made; a scenario naming it runs as those did. Fields a scenario sets itself win over its profile.
+    """
+
+    FIDELITY = "fidelity"
+    ORIGINAL = "original"
+
+
+# The fields each profile sets (dotted keys). The field declarations' defaults are the fidelity values.
+PROFILES: dict[Profile, dict[str, Any]] = {
+    Profile.FIDELITY: {
+        "motion.guidance_cap_m": 80.0,
+        "motion.stop_slack": "all",
+        "adaptive.ratio_max": 3.0,
+        "adaptive.stable_rule": "desired",
+        "run.init_repair": True,
+    },
+    Profile.ORIGINAL: {
+        "motion.guidance_cap_m": 100.0,
+        "motion.stop_slack": "followers",
+        "adaptive.ratio_max": 1.5,
+        "adaptive.stable_rule": "range",
+        "run.init_repair": False,
+    },
+}
+
+
+def _apply_profile(data: dict[str, Any], profile: Profile, *, force: bool) -> dict[str, Any]:
+    """``data`` with ``profile``'s fields filled in: only where unset, or (``force``) everywhere."""
+    out = dict(data)
+    for dotted, value in PROFILES[profile].items():
+        table, key = dotted.split(".")
+        node = out.get(table, {})
+        if not isinstance(node, dict):
+            continue  # a model instance: set explicitly by the caller
+        if force or key not in node:
+            out[table] = {**node, key: value}
+    return out
 
 
 class Scenario(_Frozen):
@@ -361,6 +445,7 @@ class Scenario(_Frozen):
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=120)] = "unnamed"
     description: str = ""
     seed: Annotated[int, Field(ge=0)] = 0
+    profile: Profile = Profile.FIDELITY
     swarm: SwarmConfig = SwarmConfig()
     path: PathConfig = PathConfig()
     radio: RadioConfig = RadioConfig()
@@ -385,6 +470,17 @@ class Scenario(_Frozen):
         spacing = self.deployment_spacing_m()
         # Lattice points fill the same density; one spacing more covers the outermost ring.
         return deployment_radius_m(self.swarm.n_robots, self.swarm.dimensions, spacing) + spacing
+
+    @model_validator(mode="before")
+    @classmethod
+    def _profile_defaults(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        try:
+            profile = Profile(data.get("profile", Profile.FIDELITY))
+        except ValueError:
+            return data  # the field's own validation names the bad value
+        return _apply_profile(data, profile, force=False)
 
     @model_validator(mode="after")
     def _cross_fields(self) -> Scenario:
@@ -414,6 +510,10 @@ class Scenario(_Frozen):
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
         """A new scenario with dotted-key overrides applied (``{"radio.range_m": 350}``), re-validated."""
         data = self.model_dump(mode="json")
+        if "profile" in overrides:
+            # A new profile brings its own readings, except those the overrides name themselves.
+            with contextlib.suppress(ValueError):  # validation below reports a bad profile name
+                data = _apply_profile(data, Profile(overrides["profile"]), force=True)
         for dotted, value in overrides.items():
             node = data
             *parents, leaf = dotted.split(".")

@@ -1,10 +1,22 @@
 """The paper's metrics (§IV-A) and the network/protocol metrics netswarm adds, as pure functions.
 
-Motion metrics: travel time T_travel (mean of the robots' arrival times; plus completion, the last one),
-travel distance L_travel (mean), travel efficiency E_ff = path length / L_travel, travel variance index
-L_var (Jain's index, eq. 8), topology stability S_ta (eq. 9, read as Mean_i{1 - sum_j u_j^i / Q}, on the
-neighbour tables), fraction of control steps with a connected true Rc-graph, member loss at the end,
-deviation of true neighbour distances from Rd, and the closest approach of two robots.
+Motion metrics, all on ground truth: travel time T_travel (mean of the truly arrived robots' arrival
+times; plus completion, the last one), travel distance L_travel (mean odometer), travel efficiency
+E_ff = path length / L_travel, travel variance index L_var (Jain's index, eq. 8), topology stability S_ta
+(eq. 9, read as Mean_i{1 - sum_j u_j^i / Q}, on the neighbour tables), fraction of control steps with a
+connected true Rc-graph, member loss at the end, deviation of true neighbour distances from Rd, and the
+closest approach of two robots.
+
+*Arrival* is what a robot decides on its belief (it stops); a metric counts it only if it is true
+(:func:`true_arrivals`). A metric that is undefined for a run is NaN (null in JSON and the store, "n/a"
+in the table), never a number: T without an arrival; completion, L, E_ff and L_var unless every live
+robot truly arrived (the paper's "collective motion process" is then complete).
+
+Because the back of a swarm stops a swarm-width short of T (docs/paper-notes.md, "Stopping"), L_travel
+undercounts the way to T and E_ff can exceed 1. Two progress-based metrics say what the swarm did along P:
+``travel_efficiency_progress`` = sum of true progress along P / sum of distance travelled (<= 1 up to the
+path's own discretisation), and ``travel_distance_to_t_m`` = mean of (distance travelled + distance still
+to go along P to T).
 
 Network metrics: packet delivery ratio and latency (from the medium's counters), and how stale and wrong
 the tables are: age of entries, true in-range neighbours missing from a table, entries for robots that are
@@ -21,10 +33,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
+from netswarm.geometry.paths import Path, progress_m
 from netswarm.radio.medium import ChannelCounters
 
-__all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "fold_run", "jain_index"]
+__all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "fold_run", "jain_index",
+           "true_arrivals"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -91,6 +106,10 @@ class RunMetrics:
     topology_stability: float
     connected_fraction: float
     member_loss: int
+    false_arrivals: int
+    progress_mean_m: float
+    travel_efficiency_progress: float
+    travel_distance_to_t_m: float
     neighbour_deviation_mean_m: float
     neighbour_deviation_max_m: float
     final_neighbour_deviation_mean_m: float
@@ -224,36 +243,69 @@ class MetricsAccumulator:
         )
 
 
-def fold_run(acc: MetricsAccumulator, *, n_robots: int, path_length_m: float, init_time_s: float,
-             init_biconnected: bool, alive: BoolArray, src: IntArray, dst: IntArray,
+def true_arrivals(path: Path, true_pos: FloatArray, progress: FloatArray, declared: BoolArray,
+                  range_m: float) -> BoolArray:
+    """Which robots that *declared* arrival (stopped by their own belief) have truly arrived.
+
+    Ground truth applies the stopping rule's own structure to true positions: a robot truly at T is one
+    whose true progress along P is within Rc of the path's length; a robot that stopped by rule 2 (an
+    arrived neighbour close by) has truly arrived if it truly stands within Rc of one that truly has.
+    A robot stopped far from T by a wrong belief (large GPS error) is not counted.
+    """
+    arrived = declared & (progress >= path.length_m - range_m)
+    while True:
+        rest = np.flatnonzero(declared & ~arrived)
+        if rest.shape[0] == 0 or not arrived.any():
+            return arrived
+        d, _ = cKDTree(true_pos[arrived]).query(true_pos[rest], distance_upper_bound=range_m)
+        joined = rest[np.isfinite(d)]
+        if joined.shape[0] == 0:
+            return arrived
+        arrived[joined] = True
+
+
+def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: float, init_time_s: float,
+             init_biconnected: bool, alive: BoolArray, src: IntArray, dst: IntArray, true_pos: FloatArray,
              odometer_m: FloatArray, arrival_s: FloatArray, counters: ChannelCounters, sim_time_s: float,
              timed_out: bool, **extra: Any) -> RunMetrics:
     """A run's :class:`RunMetrics` from its accumulator and its final state — the one folding shared by
     the simulation and the log reader, so that both give the same numbers.
 
     ``src``/``dst`` are the true Rc-links at the end (member loss: live robots outside the largest
-    component); ``arrival_s`` holds each robot's arrival on the travel clock (NaN: not arrived).
+    component); ``arrival_s`` holds each robot's declared arrival on the travel clock (NaN: not
+    arrived), which counts only where :func:`true_arrivals` confirms it; ``true_pos`` the final true
+    positions.
     """
     _, labels = components(n_robots, src, dst, alive)
     alive_labels = labels[alive]
     member_loss = 0
     if alive_labels.shape[0]:
         member_loss = int(alive_labels.shape[0] - np.bincount(alive_labels).max())
-    arrived = ~np.isnan(arrival_s) & alive
+    declared = ~np.isnan(arrival_s) & alive
+    progress = progress_m(path, true_pos, hint_m=odometer_m)
+    arrived = true_arrivals(path, true_pos, progress, declared, range_m)
+    n_alive = int(alive.sum())
+    complete = n_alive > 0 and bool(arrived[alive].all())
     dist = odometer_m[alive]
     mean_dist = float(dist.mean()) if dist.shape[0] else math.nan
+    done = progress[alive]
+    nan = math.nan
     return acc.finish(
         n_robots=n_robots,
-        path_length_m=path_length_m,
+        path_length_m=path.length_m,
         init_time_s=init_time_s,
         init_biconnected=init_biconnected,
-        arrived_fraction=float(arrived.sum() / max(1, int(alive.sum()))),
-        travel_time_s=float(np.mean(arrival_s[arrived])) if arrived.any() else math.nan,
-        completion_time_s=float(np.max(arrival_s[arrived])) if arrived.any() else math.nan,
-        travel_distance_m=mean_dist,
-        travel_efficiency=path_length_m / mean_dist if mean_dist > 0 else math.nan,
-        travel_variance_index=jain_index(dist),
+        arrived_fraction=float(arrived.sum() / n_alive) if n_alive else nan,
+        travel_time_s=float(np.mean(arrival_s[arrived])) if arrived.any() else nan,
+        completion_time_s=float(np.max(arrival_s[arrived])) if complete else nan,
+        travel_distance_m=mean_dist if complete else nan,
+        travel_efficiency=path.length_m / mean_dist if complete and mean_dist > 0 else nan,
+        travel_variance_index=jain_index(dist) if complete else nan,
         member_loss=member_loss,
+        false_arrivals=int(np.count_nonzero(declared & ~arrived)),
+        progress_mean_m=float(done.mean()) if done.shape[0] else nan,
+        travel_efficiency_progress=float(done.sum() / dist.sum()) if dist.sum() > 0 else nan,
+        travel_distance_to_t_m=float(np.mean(dist + (path.length_m - done))) if dist.shape[0] else nan,
         packets_sent=counters.sent,
         packet_delivery_ratio=counters.delivery_ratio,
         latency_mean_s=counters.mean_latency_s,
@@ -262,4 +314,3 @@ def fold_run(acc: MetricsAccumulator, *, n_robots: int, path_length_m: float, in
         timed_out=timed_out,
         **extra,
     )
-

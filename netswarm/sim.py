@@ -23,7 +23,7 @@ import simpy
 from numpy.typing import NDArray
 
 from netswarm import __version__
-from netswarm.config import Scenario, Strategy
+from netswarm.config import Channel, Scenario, Strategy
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
@@ -55,6 +55,10 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 ProgressFn = Callable[[float, float], None]
+
+# Ideal information (``radio.channel = "ideal"``): every HELLO goes out this long before a control round,
+# so what a table holds at the round is the neighbours' state of a microsecond ago.
+IDEAL_LEAD_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,10 @@ class _Run:
                                rng=streams.generator("deployment"))
         self.world = WorldState(positions)
         self.env = simpy.Environment()
-        self.tables = NeighbourTables(n, scenario.radio.neighbour_timeout_s)
+        ideal = scenario.radio.channel is Channel.IDEAL
+        control_period_s = scenario.motion.control_period_s
+        # Ideal information: an entry lapses at the first round that did not refresh it.
+        self.tables = NeighbourTables(n, control_period_s if ideal else scenario.radio.neighbour_timeout_s)
         loss_rngs = {f"radio.loss.{i}": streams.generator(f"radio.loss.{i}")
                      for i in range(len(scenario.radio.loss))}
         loss = build_loss_chain(scenario.radio.loss, n_robots=n, range_m=rc, rng_for=loss_rngs)
@@ -169,13 +176,18 @@ class _Run:
                 self.env, faults.failures, travel_started=self.travel_started,
                 candidates=lambda: ids[self.world.alive & (ids != self.leader)], fail=self.fail_robot,
                 rng=streams.generator("faults.failures")))
-        periods = clock_periods(scenario.radio.hello_period_s, n, faults.clock_drift_ppm,
-                                streams.generator("faults.clock"))
+        if ideal:
+            periods = [control_period_s] * n
+            jitter_s, phase_s = 0.0, control_period_s - IDEAL_LEAD_S
+        else:
+            periods = clock_periods(scenario.radio.hello_period_s, n, faults.clock_drift_ppm,
+                                    streams.generator("faults.clock"))
+            jitter_s, phase_s = scenario.radio.hello_jitter_s, None
         for i in range(n):
             self.env.process(broadcast_hello(
-                self.env, i, period_s=periods[i],
-                jitter_s=scenario.radio.hello_jitter_s, rng=streams.generator("hello", i),
-                make_hello=self.make_hello, transmit=self.medium.transmit, is_alive=self.is_alive))
+                self.env, i, period_s=periods[i], jitter_s=jitter_s,
+                rng=streams.generator("hello", i), make_hello=self.make_hello,
+                transmit=self.medium.transmit, is_alive=self.is_alive, phase_s=phase_s))
         self.env.process(integrate_motion(self.env, scenario.motion.control_period_s, self.step))
 
     # ------------------------------------------------------------------------------- robot side
@@ -371,9 +383,10 @@ class _Run:
         src, dst, _ = pairs.true_pairs(self.sc.radio.range_m)
         ctr = self.medium.counters
         metrics = fold_run(
-            self.metrics, n_robots=self.n, path_length_m=self.path.length_m,
+            self.metrics, n_robots=self.n, path=self.path, range_m=self.sc.radio.range_m,
             init_time_s=self.travel_start_s, init_biconnected=self.init_biconnected, alive=alive,
-            src=src, dst=dst, odometer_m=world.odometer_m, arrival_s=self.arrival_s, counters=ctr,
+            src=src, dst=dst, true_pos=world.pos, odometer_m=world.odometer_m, arrival_s=self.arrival_s,
+            counters=ctr,
             # The last control step, not env.now: HELLO processes wake once more before they stop.
             sim_time_s=self.end_s, timed_out=self.timed_out,
             strategy=str(self.sc.leader.strategy), leader_id=self.leader,

@@ -14,7 +14,9 @@ from netswarm.control.adaptive import neighbour_distance_stats, update_ratios, w
 
 RD = 260.0
 RC = 300.0
-CFG = AdaptiveConfig()  # Th1=Th2=10, Th3=15, Th4=Th5=30, Delta1=Delta2=0.02, ratios in [0.5, 1.5]
+# Th1=Th2=10, Th3=15, Th4=Th5=30, Delta1=Delta2=0.02 (defaults); ratios in [0.5, 1.5] (the original
+# profile's bound, narrower than the default 3.0, so that clamping is reached in a few steps).
+CFG = AdaptiveConfig(ratio_max=1.5)
 NAN = float("nan")
 
 
@@ -77,11 +79,28 @@ def test_rule3_needs_sd_at_most_th3():
     np.testing.assert_array_equal(b, [1.0])
 
 
-def test_rule3_needs_rc_minus_avr_above_th4():
+RANGE_CFG = AdaptiveConfig(stable_rule="range")
+
+
+def test_rule3_range_reading_needs_rc_minus_avr_above_th4():
     # Avr = 270: Rc - Avr = 30, not > Th4; Avr - Rd = 10, not > Th1 so alpha is quiet too
-    a, b = _update(RC - CFG.th4_m, 5.0)
+    a, b = _update(RC - CFG.th4_m, 5.0, cfg=RANGE_CFG)
     np.testing.assert_array_equal(b, [1.0])
     np.testing.assert_array_equal(a, [1.0])
+
+
+def test_rule3_desired_reading_holds_within_th4_of_rd_on_either_side():
+    # |Avr - Rd| <= Th4: 230 and 290 both count as "maintaining the desired distance"
+    _, b = _update([RD - CFG.th4_m, RD + CFG.th4_m], 5.0)
+    np.testing.assert_allclose(b, [1.0 + CFG.delta2] * 2)
+
+
+def test_rule3_desired_reading_does_not_fire_beyond_th4_of_rd():
+    # Avr = 225 (35 below Rd): the range reading would fire (Rc - Avr = 75 > Th4), the desired one not
+    _, b = _update(RD - CFG.th4_m - 5.0, 5.0)
+    np.testing.assert_array_equal(b, [1.0])
+    _, b = _update(RD - CFG.th4_m - 5.0, 5.0, cfg=RANGE_CFG)
+    np.testing.assert_allclose(b, [1.0 + CFG.delta2])
 
 
 def test_rule3_and_rule1_can_fire_together_only_if_both_conditions_hold():
@@ -89,8 +108,8 @@ def test_rule3_and_rule1_can_fire_together_only_if_both_conditions_hold():
     a, b = _update(268.0, 5.0)
     np.testing.assert_array_equal(a, [1.0])
     np.testing.assert_allclose(b, [1.0 + CFG.delta2])
-    # Avr = 275: alpha up (15 > Th1); Rc - Avr = 25 -> beta quiet
-    a, b = _update(275.0, 5.0)
+    # Avr = 275: alpha up (15 > Th1); Rc - Avr = 25 -> beta quiet (range reading)
+    a, b = _update(275.0, 5.0, cfg=RANGE_CFG)
     np.testing.assert_allclose(a, [1.0 + CFG.delta1])
     np.testing.assert_array_equal(b, [1.0])
 

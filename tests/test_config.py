@@ -192,7 +192,7 @@ def test_two_dimensional_swarm_rejects_nonzero_z():
 
 
 def test_initial_ratio_outside_bounds_is_rejected():
-    msg = _error_message({"adaptive": {"initial_alpha_ratio": 2.0}})
+    msg = _error_message({"adaptive": {"initial_alpha_ratio": 4.0}})
     _assert_one_line(msg)
     assert "adaptive.initial_alpha_ratio" in msg
 

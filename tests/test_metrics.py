@@ -21,7 +21,8 @@ _E_F = np.zeros(0, dtype=np.float64)
 _FINISH_FIELDS = dict(
     n_robots=N, path_length_m=1.0, init_time_s=0.0, init_biconnected=True, arrived_fraction=1.0,
     travel_time_s=1.0, completion_time_s=1.0, travel_distance_m=1.0, travel_efficiency=1.0,
-    travel_variance_index=1.0, member_loss=0, packets_sent=0, packet_delivery_ratio=1.0,
+    travel_variance_index=1.0, member_loss=0, false_arrivals=0, progress_mean_m=1.0,
+    travel_efficiency_progress=1.0, travel_distance_to_t_m=1.0, packets_sent=0, packet_delivery_ratio=1.0,
     latency_mean_s=0.0, latency_max_s=0.0, sim_time_s=1.0, timed_out=False,
 )
 

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netswarm.config import PathConfig, PathKind, parse_scenario
-from netswarm.geometry.paths import arc_length, build_path, resample
+from netswarm.geometry.paths import arc_length, build_path, progress_m, resample
 
 GENERATED = [PathKind.LINE, PathKind.SINE, PathKind.CIRCLE]
 
@@ -187,3 +187,16 @@ def test_resample_preserves_total_length_of_straight_polylines(origin, direction
 def test_resample_of_dense_sine_preserves_length_within_half_percent(amplitude, spacing):
     path = build_path(PathConfig(kind=PathKind.SINE, amplitude_m=amplitude, waypoint_spacing_m=spacing))
     assert arc_length(path.waypoints) == pytest.approx(path.length_m, rel=0.005)
+
+
+def test_progress_is_the_arc_length_of_the_nearest_point_on_the_path() -> None:
+    path = build_path(PathConfig(kind="line", length_m=10_000.0))
+    pts = np.array([[0.0, 0.0, 0.0], [5000.0, 300.0, 0.0], [10_000.0, 0.0, 0.0], [11_000.0, 0.0, 0.0]])
+    np.testing.assert_allclose(progress_m(path, pts), [0.0, 5000.0, 10_000.0, 10_000.0], atol=1e-6)
+
+
+def test_progress_on_a_closed_circle_follows_the_hint() -> None:
+    path = build_path(PathConfig(kind="circle", arc_deg=360.0))
+    at_s = np.repeat(path.source[None, :] + [1.0, 0.0, 0.0], 2, axis=0)
+    got = progress_m(path, at_s, hint_m=np.array([100.0, 9_500.0]))
+    assert got[0] < 5.0 and got[1] > path.length_m - 5.0

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from netswarm.config import Scenario, parse_scenario
+from netswarm.config import Scenario, ScenarioError, parse_scenario
 from netswarm.sim import RunResult, describe, run
 
 
@@ -188,8 +188,74 @@ def test_init_repair_brings_a_hanging_robot_back_to_a_biconnected_start() -> Non
     # fig8_line_n5, seed 1: early repulsion leaves one robot with a single neighbour (docs/paper-notes.md,
     # "Initialisation"); the repair rule pulls it in until it has two.
     base = parse_scenario({"name": "init", "swarm": {"n_robots": 5}, "path": {"kind": "line"},
-                           "run": {"max_time_s": 125.0}})
+                           "run": {"max_time_s": 125.0, "init_repair": False}})
     plain = run(base, seed=1).metrics
     repaired = run(base.with_overrides({"run.init_repair": True}), seed=1).metrics
     assert not plain.init_biconnected and plain.init_time_s == base.run.init_max_s
     assert repaired.init_biconnected and repaired.init_time_s < base.run.init_max_s
+
+
+def test_arrival_believed_under_a_huge_gps_error_is_not_counted_as_arrival() -> None:
+    # sigma = 1 km: robots believe they are at T long before they are. They stop (their own decision,
+    # on belief), but the metrics judge arrival on true positions: none arrived, T/L/E_ff undefined.
+    sc = _scenario(faults={"gps": {"kind": "gaussian", "sigma_m": 1000.0}}, run={"max_time_s": 600.0})
+    m = run(sc, seed=1).metrics
+    assert m.false_arrivals > 0
+    assert m.arrived_fraction < 1.0
+    assert m.progress_mean_m < m.path_length_m - sc.radio.range_m
+    assert math.isnan(m.travel_efficiency) and math.isnan(m.travel_distance_m)
+
+
+def test_motion_metrics_of_a_run_where_nobody_arrived_are_undefined() -> None:
+    sc = _scenario(path={"length_m": 3000.0}, run={"max_time_s": 40.0, "init_max_s": 10.0})
+    m = run(sc, seed=1).metrics
+    assert m.arrived_fraction == 0.0
+    for name in ("travel_time_s", "completion_time_s", "travel_distance_m", "travel_efficiency",
+                 "travel_variance_index"):
+        assert math.isnan(getattr(m, name)), name
+    assert 0.0 < m.travel_efficiency_progress <= 1.0
+    assert m.travel_distance_to_t_m > m.path_length_m - m.progress_mean_m
+
+
+def test_progress_efficiency_stays_at_most_one_where_the_papers_e_ff_exceeds_it(perfect: RunResult) -> None:
+    # The back of the swarm stops short of T, so L < path length and E_ff > 1; measured on each robot's
+    # own progress along P, efficiency is below 1, and L plus the distance left exceeds the path.
+    m = perfect.metrics
+    assert m.arrived_fraction == 1.0 and m.false_arrivals == 0
+    assert m.travel_efficiency_progress <= 1.0
+    assert m.travel_distance_to_t_m >= m.path_length_m * 0.999
+
+
+def test_ideal_channel_keeps_every_table_entry_current() -> None:
+    # Ideal information: each robot hears every in-range neighbour a microsecond before each control
+    # round, and an entry not refreshed at a round is gone by it.
+    sc = _scenario(radio={"channel": "ideal"})
+    m = run(sc, seed=1).metrics
+    assert m.table_age_mean_s < 1e-5
+    assert m.table_missing_fraction == 0.0
+    assert m.table_out_of_range_fraction == 0.0
+    assert m.packets_sent == pytest.approx(5 * m.sim_time_s / sc.motion.control_period_s, rel=0.05)
+
+
+def test_ideal_channel_refuses_a_loss_model() -> None:
+    with pytest.raises(ScenarioError, match=r"^radio.loss: must be empty when channel = 'ideal'"):
+        _scenario(radio={"channel": "ideal", "loss": [{"kind": "bernoulli", "p": 0.1}]})
+
+
+def test_original_profile_restores_the_first_readings_unless_a_field_is_set() -> None:
+    sc = parse_scenario({"profile": "original", "adaptive": {"ratio_max": 2.0}})
+    assert sc.motion.guidance_cap_m == 100.0 and sc.run.init_repair is False
+    assert sc.adaptive.ratio_max == 2.0 and sc.adaptive.stable_rule == "range"
+    # Switching profile by override brings the profile's readings, as a sweep grid over it would.
+    back = sc.with_overrides({"profile": "fidelity"})
+    assert back.motion.guidance_cap_m == 80.0 and back.adaptive.ratio_max == 3.0
+    assert back.adaptive.stable_rule == "desired" and back.run.init_repair is True
+
+
+def test_field_defaults_are_the_fidelity_profile() -> None:
+    from netswarm.config import PROFILES, Profile, Scenario
+
+    sc = Scenario()
+    for dotted, value in PROFILES[Profile.FIDELITY].items():
+        table, key = dotted.split(".")
+        assert getattr(getattr(sc, table), key) == value, dotted

@@ -5,7 +5,8 @@ neighbour distances, then (reading of the garbled printed table, see docs/paper-
 
 * Avr(i) - Rd > Th1                      -> alpha_A/alpha_R += Delta1   (neighbours too far)
 * Rd - Avr(i) > Th2                      -> alpha_A/alpha_R -= Delta1   (neighbours too close)
-* SD(i) <= Th3 and Rc - Avr(i) > Th4     -> beta_G/beta_T   += Delta2   (stable, strongly connected)
+* SD(i) <= Th3 and |Avr(i) - Rd| <= Th4 -> beta_G/beta_T   += Delta2   (stable, at the desired distance;
+  ``stable_rule = "range"``: Rc - Avr(i) > Th4 instead)
 * SD(i) > Th5                            -> beta_G/beta_T   -= Delta2   (topology distorted)
 
 Ratios are clamped to [ratio_min, ratio_max]; weights follow from alpha_A + alpha_R = 1 and
@@ -17,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.config import AdaptiveConfig
+from netswarm.config import AdaptiveConfig, StableRule
 
 __all__ = ["neighbour_distance_stats", "update_ratios", "weights_from_ratio"]
 
@@ -50,7 +51,11 @@ def update_ratios(avr: FloatArray, sd: FloatArray, alpha_ratio: FloatArray, beta
     sdv = np.where(has_sd, sd, 0.0)
     a = alpha_ratio + cfg.delta1 * ((has & (dev > cfg.th1_m)).astype(float)
                                     - (has & (-dev > cfg.th2_m)).astype(float))
-    stable = has_sd & (sdv <= cfg.th3_m) & (range_m - np.where(has, avr, range_m) > cfg.th4_m)
+    if cfg.stable_rule is StableRule.DESIRED:
+        held = np.abs(dev) <= cfg.th4_m
+    else:
+        held = range_m - np.where(has, avr, range_m) > cfg.th4_m
+    stable = has_sd & (sdv <= cfg.th3_m) & held
     distorted = has_sd & (sdv > cfg.th5_m)
     b = beta_ratio + cfg.delta2 * (stable.astype(float) - distorted.astype(float))
     # minimum/maximum rather than np.clip: the same values, without np.clip's per-call overhead.

@@ -210,7 +210,12 @@ class LeaderlessController:
         # and never be within it. So a follower stops within Th1 beyond ``stop_distance_m`` — Table
         # II's own tolerance for "at the desired distance".
         limit: float | FloatArray = self.stop_distance_m
-        if self.is_follower.any():
+        if self.cfg.motion.stop_slack == "all":
+            # Every robot gets the same slack (the fidelity profile): a leaderless robot also closes on
+            # arrived neighbours by springs that vanish at Rd, and without it one in ~200 runs settled
+            # just beyond Rd short of T for ever (docs/paper-notes.md, "Stopping").
+            limit = limit + self.cfg.adaptive.th1_m
+        elif self.is_follower.any():
             limit = limit + np.where(self.is_follower[view.owner], self.cfg.adaptive.th1_m, 0.0)
         near_arrived = np.zeros(self.n, dtype=bool)
         close = view.arrived & (dist <= limit)

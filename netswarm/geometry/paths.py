@@ -17,7 +17,7 @@ from scipy.optimize import brentq
 
 from netswarm.config import PathConfig, PathKind
 
-__all__ = ["Path", "arc_length", "build_path", "resample"]
+__all__ = ["Path", "arc_length", "build_path", "progress_m", "resample"]
 
 FloatArray = NDArray[np.float64]
 
@@ -47,6 +47,34 @@ class Path:
 def arc_length(points: FloatArray) -> float:
     """Length of the polyline through ``points`` (M, 3)."""
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def progress_m(path: Path, points: FloatArray, hint_m: FloatArray | None = None) -> FloatArray:
+    """How far along P each of ``points`` (M, 3) is: the arc length, from S, of its nearest point on the
+    waypoint polyline, scaled to the curve's true length (so T is at ``path.length_m``).
+
+    ``hint_m`` (M,), a rough progress per point (the previous value, or the distance travelled), keeps
+    the search to the half of the path around it: on a closed circle S and T coincide, and a point there
+    is at 0 or at the full length depending on where it came from.
+    """
+    wp = path.waypoints
+    seg = np.diff(wp, axis=0)                                     # (K-1, 3)
+    seg_len = np.sqrt(np.einsum("ij,ij->i", seg, seg))
+    start = np.concatenate(([0.0], np.cumsum(seg_len)[:-1]))      # arc length at each segment's start
+    rel = points[:, None, :] - wp[None, :-1, :]                   # (M, K-1, 3)
+    t = np.clip(np.einsum("mkj,kj->mk", rel, seg) / np.maximum(seg_len, 1e-12) ** 2, 0.0, 1.0)
+    off = rel - t[:, :, None] * seg[None, :, :]
+    d2 = np.einsum("mkj,mkj->mk", off, off)
+    s = start[None, :] + t * seg_len[None, :]
+    if hint_m is not None:
+        total = float(seg_len.sum())
+        # Segments wholly more than half the path away from the hint are not candidates.
+        far = (start[None, :] > hint_m[:, None] + total / 2) | \
+              (start[None, :] + seg_len[None, :] < hint_m[:, None] - total / 2)
+        d2 = np.where(far, np.inf, d2)
+    best = np.argmin(d2, axis=1)
+    along = s[np.arange(points.shape[0]), best]
+    return along * (path.length_m / max(float(seg_len.sum()), 1e-12))
 
 
 def resample(points: FloatArray, spacing_m: float) -> FloatArray:

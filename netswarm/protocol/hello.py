@@ -2,8 +2,10 @@
 
 Robots are not synchronised: each starts at a random phase in [0, period) and then broadcasts every
 ``period_s`` plus a uniform jitter in [-jitter_s, +jitter_s] (real radios jitter their beacons precisely
-so that neighbours do not stay in lock-step). The process only schedules work; building the packet and
-deciding who hears it belong to the robot and the medium.
+so that neighbours do not stay in lock-step). The ideal-information channel (``radio.channel = "ideal"``)
+instead gives every robot the same fixed phase, just ahead of each control round, and no jitter.
+The process only schedules work; building the packet and deciding who hears it belong to the robot and
+the medium.
 """
 
 from __future__ import annotations
@@ -29,9 +31,13 @@ def broadcast_hello(
     make_hello: Callable[[int, int], Hello],
     transmit: Callable[[Hello], None],
     is_alive: Callable[[int], bool],
+    phase_s: float | None = None,
 ) -> Generator[simpy.Event, Any, None]:
-    """Broadcast ``make_hello(robot, seq)`` once a period until the robot fails."""
-    yield env.timeout(float(rng.uniform(0.0, period_s)))
+    """Broadcast ``make_hello(robot, seq)`` once a period until the robot fails.
+
+    The first HELLO goes out at ``phase_s`` (default: uniform in [0, period), drawn from ``rng``).
+    """
+    yield env.timeout(float(rng.uniform(0.0, period_s)) if phase_s is None else phase_s)
     # Draw jitter in blocks: one generator call per 256 beacons instead of one per beacon.
     block = rng.uniform(-jitter_s, jitter_s, 256).tolist() if jitter_s > 0 else [0.0] * 256
     seq = 0

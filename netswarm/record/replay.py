@@ -300,8 +300,9 @@ def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ct
     src, dst, _ = pairs.true_pairs(sc.radio.range_m)
     all_done = last.travelling and bool((rows["arrived"].astype(bool) | ~alive).all())
     return fold_run(
-        acc, n_robots=sc.swarm.n_robots, path_length_m=build_path(sc.path).length_m,
+        acc, n_robots=sc.swarm.n_robots, path=build_path(sc.path), range_m=sc.radio.range_m,
         init_time_s=travel_start_s, init_biconnected=init_bic, alive=alive, src=src, dst=dst,
+        true_pos=np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1),
         odometer_m=np.array(rows["odometer_m"]), arrival_s=arrival_s, counters=ctr,
         sim_time_s=last.t_s, timed_out=not all_done, strategy=str(sc.leader.strategy), leader_id=leader,
         **(hop_acc.finish() if hop_acc is not None else {}),
