@@ -88,6 +88,7 @@ _HIERARCHY_ROWS: list[tuple[str, str, str]] = [
     ("lost_leader_final", "Followers without index (end)", "{}"),
     ("hop_phantom_steps", "Steps with an index cut off from leader", "{}"),
     ("hop_index_max", "Largest hop index", "{}"),
+    ("leader_front_s", "Leader frontmost along P after", "{:.1f} s"),
 ]
 
 

@@ -370,7 +370,9 @@ class LeaderConfig(_Frozen):
     ``leader_id`` names the leader; without it the robot nearest the deployment's centroid leads (Fig. 5(a):
     "a leader located in the center"), or with ``choice = "front"`` the robot furthest along the path's
     first leg. ``leader_timeout_s``, ``epoch_window_s`` and ``max_hop_index`` (default N - 1) tune the
-    robust rule only.
+    robust rule only. ``leader_attraction`` (hierarchical only): ``"all"`` gives the leader eq. (4)'s
+    attraction from every neighbour, ``"lower"`` eq. (7)'s set, neighbours with a lower index than the
+    leader's 0 — none, so the leader feels guidance and repulsion only (docs/paper-notes.md).
     """
 
     strategy: Strategy = Strategy.LEADERLESS
@@ -380,6 +382,7 @@ class LeaderConfig(_Frozen):
     leader_timeout_s: PositiveFloat = 6.0
     epoch_window_s: PositiveFloat = 8.0
     max_hop_index: Annotated[int, Field(ge=1)] | None = None
+    leader_attraction: Literal["all", "lower"] = "all"
 
 
 class RunConfig(_Frozen):

@@ -15,7 +15,10 @@ is compared with it (``NO_HOP`` is correct exactly for a robot the leader cannot
 * ``hop_phantom_steps`` — rounds in which some follower holds a finite index although the true graph
   has no path to the leader: the signature of an index loop (count to infinity) — the indices of such
   robots can only have come from each other;
-* ``hop_index_max`` — the largest index any robot held; above N - 1 it cannot be a shortest path.
+* ``hop_index_max`` — the largest index any robot held; above N - 1 it cannot be a shortest path;
+* ``leader_front_s`` — travel-clock time at which the leader is first the frontmost live robot along P
+  (true progress, ``geometry.paths.progress_m``): Fig. 5's "the leader is moving to the front of the
+  swarm gradually" and is there by t = 145 s. NaN if it never gets there.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
+from netswarm.geometry.paths import Path, progress_m
 from netswarm.radio.packets import NO_HOP
 
 __all__ = ["HopMetricsAccumulator", "true_hop_distances"]
@@ -77,9 +81,13 @@ def true_hop_distances(n_robots: int, src: IntArray, dst: IntArray, alive: BoolA
 class HopMetricsAccumulator:
     """Running hop-index statistics; O(N) state."""
 
-    def __init__(self, n_robots: int, leader: int) -> None:
+    def __init__(self, n_robots: int, leader: int, path: Path) -> None:
         self.n = n_robots
         self.leader = leader
+        self.path = path
+        self.progress = np.zeros(n_robots)
+        self.travel_start_s = math.nan
+        self.front_s = math.nan
         self.samples = 0
         self.correct = 0
         self.settle_s = math.nan
@@ -89,7 +97,7 @@ class HopMetricsAccumulator:
         self.index_max = 0
 
     def observe(self, now_s: float, hop: IntArray, alive: BoolArray, src: IntArray, dst: IntArray,
-                *, travelling: bool) -> None:
+                true_pos: NDArray[np.float64], *, travelling: bool) -> None:
         truth = true_hop_distances(self.n, src, dst, alive, self.leader)
         followers = alive.copy()
         followers[self.leader] = False
@@ -101,6 +109,13 @@ class HopMetricsAccumulator:
         self.phantom_steps += int(bool(phantom.any()))
         lost = int((followers & (hop == NO_HOP)).sum())
         self.lost_last = lost
+        if travelling and math.isnan(self.front_s):
+            if math.isnan(self.travel_start_s):
+                self.travel_start_s = now_s
+            # Last round's progress is the hint: it keeps a closed circle's S and T apart.
+            self.progress = progress_m(self.path, true_pos, hint_m=self.progress)
+            if alive[self.leader] and self.progress[self.leader] >= self.progress[followers].max(initial=0.0):
+                self.front_s = now_s - self.travel_start_s
         if travelling:
             self.samples += int(followers.sum())
             self.correct += int((right & followers).sum())
@@ -115,4 +130,5 @@ class HopMetricsAccumulator:
             "lost_leader_final": self.lost_last,
             "hop_phantom_steps": self.phantom_steps,
             "hop_index_max": self.index_max,
+            "leader_front_s": self.front_s,
         }

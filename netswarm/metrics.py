@@ -134,6 +134,7 @@ class RunMetrics:
     lost_leader_final: int = 0
     hop_phantom_steps: int = 0
     hop_index_max: int = -1
+    leader_front_s: float = math.nan
     # Obstacles and the temporary-leader election (§III-C; netswarm.obstacle_metrics). Runs without
     # obstacles keep these values.
     robots_inside_obstacle: int = 0

@@ -141,7 +141,7 @@ class _Run:
             self.role[:] = int(Role.FOLLOWER)
             self.role[self.leader] = int(Role.LEADER)
             self.controller = FollowerController(scenario, self.path, self.leader, self.hop)
-            self.hop_metrics = HopMetricsAccumulator(n, self.leader)
+            self.hop_metrics = HopMetricsAccumulator(n, self.leader, self.path)
         self.claim_leader = np.full(n, -1, dtype=np.int64)
         self.claim_epoch = np.zeros(n, dtype=np.int64)
         self.avoid: ObstacleMotion | None = None
@@ -318,7 +318,8 @@ class _Run:
         pairs = self.medium.refresh(world.pos, world.vel, world.alive, now)
         src, dst, dist = pairs.true_pairs(sc.radio.range_m)
         if self.hop_metrics is not None:
-            self.hop_metrics.observe(now, self.hop, world.alive, src, dst, travelling=self.travelling)
+            self.hop_metrics.observe(now, self.hop, world.alive, src, dst, world.pos,
+                                     travelling=self.travelling)
 
         if out.newly_arrived.shape[0]:
             self.arrival_s[out.newly_arrived] = now - self.travel_start_s

@@ -9,6 +9,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from netswarm.config import PathConfig
+from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator, true_hop_distances
 from netswarm.radio.packets import NO_HOP
 
@@ -55,13 +57,17 @@ def test_dead_robots_carry_no_route():
     np.testing.assert_array_equal(true_hop_distances(3, src, dst, alive, 0), [0, NO_HOP, NO_HOP])
 
 
+LINE = build_path(PathConfig(kind="line", length_m=1000.0))
+ORIGIN = np.zeros((4, 3))
+
+
 def test_accumulator_scores_correctness_settling_loss_and_phantoms():
     src, dst = _both_ways([(0, 1), (1, 2)])
     alive = np.ones(4, dtype=bool)  # robot 3 is cut off from the leader
-    acc = HopMetricsAccumulator(4, leader=0)
-    acc.observe(0.0, np.array([0, NO_HOP, NO_HOP, NO_HOP]), alive, src, dst, travelling=False)
-    acc.observe(0.5, np.array([0, 1, 2, NO_HOP]), alive, src, dst, travelling=True)
-    acc.observe(1.0, np.array([0, 1, 2, 3]), alive, src, dst, travelling=True)  # 3 claims a route
+    acc = HopMetricsAccumulator(4, leader=0, path=LINE)
+    acc.observe(0.0, np.array([0, NO_HOP, NO_HOP, NO_HOP]), alive, src, dst, ORIGIN, travelling=False)
+    acc.observe(0.5, np.array([0, 1, 2, NO_HOP]), alive, src, dst, ORIGIN, travelling=True)
+    acc.observe(1.0, np.array([0, 1, 2, 3]), alive, src, dst, ORIGIN, travelling=True)  # 3 claims a route
     out = acc.finish()
     assert out["hop_settle_s"] == 0.5
     assert out["hop_correct_fraction"] == 5 / 6
@@ -70,7 +76,21 @@ def test_accumulator_scores_correctness_settling_loss_and_phantoms():
     assert out["hop_index_max"] == 3
 
 
+def test_leader_front_time_is_when_the_leader_first_leads_along_the_path():
+    src, dst = _both_ways([(0, 1), (1, 2), (2, 3)])
+    alive = np.ones(4, dtype=bool)
+    hop = np.array([0, 1, 2, 3])
+    acc = HopMetricsAccumulator(4, leader=0, path=LINE)
+    behind = np.array([[100.0, 0, 0], [200.0, 0, 0], [50.0, 0, 0], [0.0, 0, 0]])
+    level = np.array([[300.0, 0, 0], [300.0, 0, 0], [150.0, 0, 0], [50.0, 0, 0]])
+    acc.observe(10.0, hop, alive, src, dst, behind, travelling=True)   # travel clock starts: 0 s
+    acc.observe(10.5, hop, alive, src, dst, behind, travelling=True)
+    acc.observe(11.0, hop, alive, src, dst, level, travelling=True)    # abreast of the front: counts
+    acc.observe(11.5, hop, alive, src, dst, behind, travelling=True)   # first time only
+    assert acc.finish()["leader_front_s"] == 1.0
+
+
 def test_accumulator_without_travel_has_no_correctness_fraction():
-    acc = HopMetricsAccumulator(2, leader=0)
+    acc = HopMetricsAccumulator(2, leader=0, path=LINE)
     assert math.isnan(acc.finish()["hop_correct_fraction"])
     assert math.isnan(acc.finish()["hop_settle_s"])

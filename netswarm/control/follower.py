@@ -79,12 +79,16 @@ class RoleController(LeaderlessController):
         super().__init__(scenario, path)
         self.hop_index = hop_index
         self.egalitarian = egalitarian
+        # Leaders attracted by eq. (4) over all neighbours (True) or by eq. (7)'s set, l_j < 0 (False).
+        self.leader_attracted = True
         # Which rows attracted their owner in the last round (eq. (7)); all of them before travel.
         self.attracting: BoolArray = np.zeros(0, dtype=bool)
 
     def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: bool) -> FloatArray:
         if travelling and not self.egalitarian:
             self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
+            if not self.leader_attracted:
+                self.attracting &= ~self.is_leader[view.owner]
         else:
             self.attracting = np.ones(view.size, dtype=bool)
         return f_a_edge * self.attracting[:, None]
@@ -103,6 +107,7 @@ class FollowerController(RoleController):
                          egalitarian=scenario.leader.strategy is Strategy.EGALITARIAN)
         self.strategy = scenario.leader.strategy
         self.leader = leader
+        self.leader_attracted = scenario.leader.leader_attraction == "all"
         self.is_leader[leader] = True
         self.is_follower[:] = True
         self.is_follower[leader] = False

@@ -265,7 +265,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
 
                 leaders = np.flatnonzero(rows["role"] == int(Role.LEADER))
                 leader = int(leaders[0]) if leaders.shape[0] else -1
-                hop_acc = HopMetricsAccumulator(n, leader)
+                hop_acc = HopMetricsAccumulator(n, leader, build_path(sc.path))
             steps += 1
             pos = np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1)
             vel = np.stack((rows["vx_mps"], rows["vy_mps"], rows["vz_mps"]), axis=1)
@@ -273,7 +273,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
             pairs = candidate_pairs(pos, vel, st.t_s, pair_radius)
             src, dst, dist = pairs.true_pairs(rc)
             if hop_acc is not None:
-                hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst,
+                hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst, pos,
                                 travelling=st.travelling)
             if st.travelling:
                 obs.step(st.t_s, pos, alive, rows)
