@@ -7,9 +7,10 @@ Safety, on true positions (only the metrics see ground truth):
 
 Efficiency, eq. (10)-(11): E_oa = L_opt / L with L_opt = theta (R_obs + D). A bypass process "starts from
 the moment that at least one robot encounters an obstacle and ends when all robots bypass it": it starts
-at the (temporary) leader's hit point U, theta is the angle from U to its resume point V around the
-cylinder's axis in the direction of the hand rule, and it ends when every live robot is past V (beyond
-the plane through V across the path there) or has arrived. L is the mean distance the live robots
+at the (temporary) leader's hit point U — that of the robot whose walk resumes at V, not of a claimant
+that hit first and then yielded in the election — theta is the angle from U to V around the cylinder's
+axis in the direction of the hand rule, and it ends when every live robot is past V (beyond the plane
+through V across the path there) or has arrived. L is the mean distance the live robots
 travelled in between. ``obstacle_efficiency`` is the mean over completed bypasses of cylinders;
 ``bypasses`` counts them.
 
@@ -41,12 +42,23 @@ BoolArray = NDArray[np.bool_]
 
 
 @dataclass
+class _Hit:
+    """A walker's hit point U on ``obstacle``, with every robot's odometer then."""
+
+    obstacle: int
+    u: FloatArray
+    odometer_m: FloatArray
+
+
+@dataclass
 class _Bypass:
+    """A walk that resumed at V: from its walker's U until every live robot is past V."""
+
     obstacle: int
     u: FloatArray
     odometer_start_m: FloatArray
-    v: FloatArray | None = None
-    along: FloatArray | None = None  # path direction at V
+    v: FloatArray
+    along: FloatArray  # path direction at V
 
 
 @dataclass
@@ -59,6 +71,7 @@ class ObstacleMetricsAccumulator:
     n_robots: int
     inside_ever: BoolArray = field(init=False)
     clearance_min_m: float = math.inf
+    hits: dict[int, _Hit] = field(default_factory=dict)  # walker -> its latest U
     open: list[_Bypass] = field(default_factory=list)
     efficiencies: list[float] = field(default_factory=list)
     claims: int = 0
@@ -80,14 +93,19 @@ class ObstacleMetricsAccumulator:
         return cls(obstacles, scenario.obstacles.detection_range_m, ccw, scenario.swarm.n_robots)
 
     # ------------------------------------------------------------------------------ walk events
-    def on_hit(self, obstacle: int, u: FloatArray, odometer_m: FloatArray) -> None:
-        if not any(b.obstacle == obstacle for b in self.open):
-            self.open.append(_Bypass(obstacle, np.array(u, dtype=float), odometer_m.copy()))
+    def on_hit(self, robot: int, obstacle: int, u: FloatArray, odometer_m: FloatArray) -> None:
+        """``robot`` started walking round ``obstacle`` at U. Every walker's U is kept: when two claimants
+        hit at once, the one that yields never resumes, and the bypass is the winner's, from its own U."""
+        self.hits[robot] = _Hit(obstacle, np.array(u, dtype=float), odometer_m.copy())
 
-    def on_resume(self, obstacle: int, v: FloatArray, along: FloatArray) -> None:
-        for b in self.open:
-            if b.obstacle == obstacle and b.v is None:
-                b.v, b.along = np.array(v, dtype=float), np.array(along, dtype=float)
+    def on_resume(self, robot: int, v: FloatArray, along: FloatArray) -> None:
+        """``robot``'s walk ended at V: the bypass of the obstacle it hit, from its U, opens (unless one of
+        that obstacle is still under way)."""
+        hit = self.hits.pop(robot, None)
+        if hit is None or any(b.obstacle == hit.obstacle for b in self.open):
+            return
+        self.open.append(_Bypass(hit.obstacle, hit.u, hit.odometer_m, np.array(v, dtype=float),
+                                 np.array(along, dtype=float)))
 
     # ------------------------------------------------------------------------------ per step
     def observe(self, true_pos: FloatArray, alive: BoolArray, odometer_m: FloatArray,
@@ -99,8 +117,6 @@ class ObstacleMetricsAccumulator:
         self.inside_ever |= (near.distance_m < 0.0) & alive
         done: list[_Bypass] = []
         for b in self.open:
-            if b.v is None or b.along is None:
-                continue
             # A robot that has stopped at the destination has bypassed the obstacle too.
             past = (((true_pos - b.v) @ b.along) >= 0.0) | arrived
             if past[alive].all():

@@ -272,9 +272,9 @@ class _Run:
                 "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point],
                 "along": [float(v) for v in ev.along]})
             if ev.event is BoundaryEvent.HIT:
-                self.obstacle_metrics.on_hit(ev.obstacle, ev.point, self.world.odometer_m)
+                self.obstacle_metrics.on_hit(ev.robot, ev.obstacle, ev.point, self.world.odometer_m)
             elif ev.event is BoundaryEvent.RESUME:
-                self.obstacle_metrics.on_resume(ev.obstacle, ev.point, ev.along)
+                self.obstacle_metrics.on_resume(ev.robot, ev.point, ev.along)
         return out
 
     # ------------------------------------------------------------------------------- the step

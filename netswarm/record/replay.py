@@ -214,9 +214,9 @@ class _ObstacleReplay:
         odometer = np.array(rows["odometer_m"])
         for kind, d in self.walks:
             if kind == "walk_hit":
-                acc.on_hit(int(d["obstacle"]), np.array(d["point"]), odometer)
+                acc.on_hit(int(d["robot"]), int(d["obstacle"]), np.array(d["point"]), odometer)
             else:
-                acc.on_resume(int(d["obstacle"]), np.array(d["point"]), np.array(d["along"]))
+                acc.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]))
         acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool))
         self.claims, self.released, self.walks = 0, False, []
 

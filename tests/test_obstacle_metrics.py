@@ -1,0 +1,51 @@
+"""ObstacleMetricsAccumulator fed by hand: bypass windows, E_oa (eqs. 10-11) and what counts as a bypass."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from netswarm.geometry.obstacles import Cylinder, Obstacles
+from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+
+R, D = 100.0, 50.0  # offset circle radius R + D = 150 m, centred on the origin
+ALONG = np.array([1.0, 0.0, 0.0])
+
+
+def _on_circle(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([(R + D) * math.cos(a), (R + D) * math.sin(a), 0.0])
+
+
+def _acc(n: int = 2) -> ObstacleMetricsAccumulator:
+    cyl = Cylinder(np.zeros(3), R)
+    return ObstacleMetricsAccumulator(Obstacles((cyl,)), D, counterclockwise=True, n_robots=n)
+
+
+def _everyone_past_v(acc: ObstacleMetricsAccumulator, odometer: list[float]) -> None:
+    n = acc.n_robots
+    pos = np.tile([400.0, 0.0, 0.0], (n, 1))
+    acc.observe(pos, np.ones(n, dtype=bool), np.array(odometer), np.zeros(n, dtype=bool))
+
+
+def test_bypass_starts_at_the_hit_point_of_the_robot_that_resumes_not_of_one_that_yielded() -> None:
+    acc = _acc()
+    zero = np.zeros(2)
+    acc.on_hit(0, 0, _on_circle(135.0), zero)   # robot 0 hits first, then yields to robot 1
+    acc.on_hit(1, 0, _on_circle(225.0), zero)   # the winner's U
+    acc.on_resume(1, _on_circle(0.0), ALONG)    # V: 135 deg counterclockwise from the winner's U
+    _everyone_past_v(acc, [400.0, 400.0])
+    out = acc.finish()
+    assert out["bypasses"] == 1
+    theta = math.radians(135.0)  # from robot 0's U it would be 225 deg
+    assert out["obstacle_efficiency"] == pytest.approx(theta * (R + D) / 400.0)
+
+
+def test_resume_of_a_robot_that_never_hit_opens_no_bypass() -> None:
+    acc = _acc()
+    acc.on_hit(0, 0, _on_circle(180.0), np.zeros(2))
+    acc.on_resume(1, _on_circle(0.0), ALONG)
+    _everyone_past_v(acc, [400.0, 400.0])
+    assert acc.finish()["bypasses"] == 0
