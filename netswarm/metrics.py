@@ -120,7 +120,9 @@ class RunMetrics:
     robots_inside_obstacle: int = 0
     obstacle_clearance_min_m: float = math.nan
     bypasses: int = 0
-    obstacle_efficiency: float = math.nan
+    obstacle_efficiency: float = math.nan  # = obstacle_efficiency_walker, the paper's E_oa
+    obstacle_efficiency_walker: float = math.nan
+    obstacle_efficiency_swarm: float = math.nan
     election_claims: int = 0
     election_competing_max: int = 0
     election_converge_s: float = math.nan

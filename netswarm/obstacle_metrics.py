@@ -5,14 +5,24 @@ Safety, on true positions (only the metrics see ground truth):
 * ``robots_inside_obstacle`` — robots that were ever inside an obstacle at a control step (must be 0);
 * ``obstacle_clearance_min_m`` — the closest any robot came to an obstacle surface.
 
-Efficiency, eq. (10)-(11): E_oa = L_opt / L with L_opt = theta (R_obs + D). A bypass process "starts from
-the moment that at least one robot encounters an obstacle and ends when all robots bypass it": it starts
-at the (temporary) leader's hit point U — that of the robot whose walk resumes at V, not of a claimant
-that hit first and then yielded in the election — theta is the angle from U to V around the cylinder's
-axis in the direction of the hand rule, and it ends when every live robot is past V (beyond the plane
-through V across the path there) or has arrived. L is the mean distance the live robots
-travelled in between. ``obstacle_efficiency`` is the mean over completed bypasses of cylinders;
-``bypasses`` counts them.
+Efficiency, eqs. (10)-(11): E_oa = L_opt / L with L_opt = theta (R_obs + D), the arc from U to V on the
+circle of radius R_obs + D. U is the (temporary) leader's hit point and V the point where its walk
+resumes; U is that of the robot whose walk resumes at V, not of a claimant that hit first and then yielded
+in the election. theta is the angle from U to V around the cylinder's axis in the direction of the hand
+rule. Two readings of L, both reported as means over completed bypasses of cylinders:
+
+* ``obstacle_efficiency_walker`` — L is the distance the walking leader travelled from its U to its V:
+  the path eqs. (10)-(11) and Fig. 10(a) describe (L_opt is the length of that robot's optimal U -> V arc);
+* ``obstacle_efficiency_swarm`` — L is the mean distance the live robots travelled over the whole bypass
+  process, which "starts from the moment that at least one robot encounters an obstacle and ends when all
+  robots bypass it": from the leader's U until every live robot is past V (beyond the plane through V
+  across the path there) or has arrived.
+
+``obstacle_efficiency`` is the walker reading, the default (the one figures and sweeps use): the ratio
+compares the optimal U -> V path with the U -> V path actually travelled, whereas the swarm window's mean
+also counts the way the front travels on past V while the tail catches up, which grows with the swarm's
+length however well the obstacle was walked round. See docs/paper-notes.md, "Obstacle-avoidance
+efficiency E_oa". ``bypasses`` counts the completed bypasses of cylinders.
 
 Election (leaderless swarms), from the robots' roles: ``election_claims`` (claims made),
 ``election_competing_max`` (most robots acting as temporary leader at one round), ``election_converge_s``
@@ -59,6 +69,7 @@ class _Bypass:
     odometer_start_m: FloatArray
     v: FloatArray
     along: FloatArray  # path direction at V
+    walker_m: float  # the distance the walker travelled from its U to V
 
 
 @dataclass
@@ -73,7 +84,8 @@ class ObstacleMetricsAccumulator:
     clearance_min_m: float = math.inf
     hits: dict[int, _Hit] = field(default_factory=dict)  # walker -> its latest U
     open: list[_Bypass] = field(default_factory=list)
-    efficiencies: list[float] = field(default_factory=list)
+    efficiencies_walker: list[float] = field(default_factory=list)
+    efficiencies_swarm: list[float] = field(default_factory=list)
     claims: int = 0
     competing_max: int = 0
     converge_s: list[float] = field(default_factory=list)
@@ -98,14 +110,15 @@ class ObstacleMetricsAccumulator:
         hit at once, the one that yields never resumes, and the bypass is the winner's, from its own U."""
         self.hits[robot] = _Hit(obstacle, np.array(u, dtype=float), odometer_m.copy())
 
-    def on_resume(self, robot: int, v: FloatArray, along: FloatArray) -> None:
+    def on_resume(self, robot: int, v: FloatArray, along: FloatArray, odometer_m: FloatArray) -> None:
         """``robot``'s walk ended at V: the bypass of the obstacle it hit, from its U, opens (unless one of
         that obstacle is still under way)."""
         hit = self.hits.pop(robot, None)
         if hit is None or any(b.obstacle == hit.obstacle for b in self.open):
             return
+        walked = float(odometer_m[robot] - hit.odometer_m[robot])
         self.open.append(_Bypass(hit.obstacle, hit.u, hit.odometer_m, np.array(v, dtype=float),
-                                 np.array(along, dtype=float)))
+                                 np.array(along, dtype=float), walked))
 
     # ------------------------------------------------------------------------------ per step
     def observe(self, true_pos: FloatArray, alive: BoolArray, odometer_m: FloatArray,
@@ -123,10 +136,13 @@ class ObstacleMetricsAccumulator:
                 done.append(b)
                 shape = self.obstacles.shapes[b.obstacle]
                 travel = float(np.mean((odometer_m - b.odometer_start_m)[alive]))
-                if isinstance(shape, Cylinder) and travel > 0.0:
+                if isinstance(shape, Cylinder):
                     theta = bypass_angle_rad(shape.centre, b.u, b.v, counterclockwise=self.counterclockwise)
-                    self.efficiencies.append(obstacle_avoidance_efficiency(
-                        shape.radius_m, self.detection_range_m, theta, travel))
+                    for lst, length in ((self.efficiencies_walker, b.walker_m),
+                                        (self.efficiencies_swarm, travel)):
+                        if length > 0.0:
+                            lst.append(obstacle_avoidance_efficiency(
+                                shape.radius_m, self.detection_range_m, theta, length))
         self.open = [b for b in self.open if b not in done]
 
     def observe_election(self, t_s: float, *, claimed: int, role: IntArray, alive: BoolArray,
@@ -157,8 +173,10 @@ class ObstacleMetricsAccumulator:
         return {
             "robots_inside_obstacle": int(self.inside_ever.sum()),
             "obstacle_clearance_min_m": self.clearance_min_m,
-            "bypasses": len(self.efficiencies),
-            "obstacle_efficiency": mean(self.efficiencies),
+            "bypasses": len(self.efficiencies_swarm),
+            "obstacle_efficiency": mean(self.efficiencies_walker),
+            "obstacle_efficiency_walker": mean(self.efficiencies_walker),
+            "obstacle_efficiency_swarm": mean(self.efficiencies_swarm),
             "election_claims": self.claims,
             "election_competing_max": self.competing_max,
             "election_converge_s": mean(self.converge_s),

@@ -274,7 +274,7 @@ class _Run:
             if ev.event is BoundaryEvent.HIT:
                 self.obstacle_metrics.on_hit(ev.robot, ev.obstacle, ev.point, self.world.odometer_m)
             elif ev.event is BoundaryEvent.RESUME:
-                self.obstacle_metrics.on_resume(ev.robot, ev.point, ev.along)
+                self.obstacle_metrics.on_resume(ev.robot, ev.point, ev.along, self.world.odometer_m)
         return out
 
     # ------------------------------------------------------------------------------- the step

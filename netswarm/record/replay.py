@@ -216,7 +216,7 @@ class _ObstacleReplay:
             if kind == "walk_hit":
                 acc.on_hit(int(d["robot"]), int(d["obstacle"]), np.array(d["point"]), odometer)
             else:
-                acc.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]))
+                acc.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]), odometer)
         acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool))
         self.claims, self.released, self.walks = 0, False, []
 
