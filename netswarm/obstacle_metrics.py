@@ -22,7 +22,8 @@ rule. Two readings of L, both reported as means over completed bypasses of cylin
 compares the optimal U -> V path with the U -> V path actually travelled, whereas the swarm window's mean
 also counts the way the front travels on past V while the tail catches up, which grows with the swarm's
 length however well the obstacle was walked round. See docs/paper-notes.md, "Obstacle-avoidance
-efficiency E_oa". ``bypasses`` counts the completed bypasses of cylinders.
+efficiency E_oa". ``bypasses`` counts the completed bypasses of every shape (sphere, cylinder, box); E_oa
+needs a circle's radius, so it is defined for cylinders only (NaN when none was bypassed).
 
 Election (leaderless swarms), from the robots' roles: ``election_claims`` (claims made),
 ``election_competing_max`` (most robots acting as temporary leader at one round), ``election_converge_s``
@@ -84,6 +85,7 @@ class ObstacleMetricsAccumulator:
     clearance_min_m: float = math.inf
     hits: dict[int, _Hit] = field(default_factory=dict)  # walker -> its latest U
     open: list[_Bypass] = field(default_factory=list)
+    completed: int = 0
     efficiencies_walker: list[float] = field(default_factory=list)
     efficiencies_swarm: list[float] = field(default_factory=list)
     claims: int = 0
@@ -134,9 +136,10 @@ class ObstacleMetricsAccumulator:
             past = (((true_pos - b.v) @ b.along) >= 0.0) | arrived
             if past[alive].all():
                 done.append(b)
+                self.completed += 1
                 shape = self.obstacles.shapes[b.obstacle]
-                travel = float(np.mean((odometer_m - b.odometer_start_m)[alive]))
                 if isinstance(shape, Cylinder):
+                    travel = float(np.mean((odometer_m - b.odometer_start_m)[alive]))
                     theta = bypass_angle_rad(shape.centre, b.u, b.v, counterclockwise=self.counterclockwise)
                     for lst, length in ((self.efficiencies_walker, b.walker_m),
                                         (self.efficiencies_swarm, travel)):
@@ -173,7 +176,7 @@ class ObstacleMetricsAccumulator:
         return {
             "robots_inside_obstacle": int(self.inside_ever.sum()),
             "obstacle_clearance_min_m": self.clearance_min_m,
-            "bypasses": len(self.efficiencies_swarm),
+            "bypasses": self.completed,
             "obstacle_efficiency": mean(self.efficiencies_walker),
             "obstacle_efficiency_walker": mean(self.efficiencies_walker),
             "obstacle_efficiency_swarm": mean(self.efficiencies_swarm),

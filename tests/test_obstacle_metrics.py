@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from netswarm.geometry.obstacles import Cylinder, Obstacles
+from netswarm.geometry.obstacles import Box, Cylinder, Obstacles, Sphere
 from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
 
 R, D = 100.0, 50.0  # offset circle radius R + D = 150 m, centred on the origin
@@ -70,3 +70,15 @@ def test_obstacle_efficiency_is_the_walker_definition() -> None:
     out = acc.finish()
     assert out["obstacle_efficiency"] == out["obstacle_efficiency_walker"] == pytest.approx(
         math.pi * (R + D) / 600.0)
+
+
+@pytest.mark.parametrize("shape", [Sphere(np.zeros(3), R), Box(np.zeros(3), np.full(3, R))],
+                         ids=["sphere", "box"])
+def test_bypass_of_any_shape_is_counted_but_e_oa_stays_undefined(shape: Sphere | Box) -> None:
+    acc = ObstacleMetricsAccumulator(Obstacles((shape,)), D, counterclockwise=True, n_robots=2)
+    acc.on_hit(0, 0, _on_circle(180.0), np.zeros(2))
+    acc.on_resume(0, _on_circle(0.0), ALONG, np.array([500.0, 500.0]))
+    _everyone_past_v(acc, [800.0, 800.0])
+    out = acc.finish()
+    assert out["bypasses"] == 1
+    assert math.isnan(out["obstacle_efficiency"]) and math.isnan(out["obstacle_efficiency_swarm"])

@@ -103,3 +103,17 @@ def test_runs_without_obstacles_report_no_obstacle_metrics() -> None:
     m = run(parse_scenario({"name": "plain", "swarm": {"n_robots": 4},
                             "path": {"kind": "line", "length_m": 1500.0}}), seed=1).metrics
     assert m.bypasses == 0 and m.election_claims == 0 and m.robots_inside_obstacle == 0
+
+
+@pytest.mark.parametrize("shape", [
+    {"kind": "sphere", "centre": [1200.0, 0.0, 0.0], "radius_m": 200.0},
+    {"kind": "box", "centre": [1200.0, 0.0, 0.0], "size_m": [300.0, 400.0, 400.0]},
+], ids=lambda s: s["kind"])
+def test_bypass_of_a_sphere_or_box_counts_but_has_no_circle_efficiency(shape: dict[str, Any]) -> None:
+    sc = _scenario(n=4, path={"kind": "line", "length_m": 2400.0}, obstacles={"shapes": [shape]})
+    rec = Events()
+    m = run(sc, recorder=rec).metrics
+    assert "walk_resume" in rec.kinds()
+    assert m.arrived_fraction == 1.0 and m.robots_inside_obstacle == 0
+    assert m.bypasses == 1
+    assert np.isnan(m.obstacle_efficiency) and np.isnan(m.obstacle_efficiency_swarm)
