@@ -123,6 +123,7 @@ class RunMetrics:
     obstacle_efficiency: float = math.nan  # = obstacle_efficiency_walker, the paper's E_oa
     obstacle_efficiency_walker: float = math.nan
     obstacle_efficiency_swarm: float = math.nan
+    topology_stability_bypass: float = math.nan
     election_claims: int = 0
     election_competing_max: int = 0
     election_converge_s: float = math.nan
@@ -208,6 +209,11 @@ class MetricsAccumulator:
             return 1.0
         q = self.steps - 1
         return float(np.mean(1.0 - self.changes / q))
+
+    def stability_mark(self) -> tuple[IntArray, int]:
+        """The eq. (9) counts so far: (per-robot rounds with a changed neighbour set, rounds compared).
+        Two marks' difference is eq. (9)'s sum and Q over the rounds between them (a bypass window)."""
+        return self.changes.copy(), max(self.steps - 1, 0)
 
     def finish(self, **fields: Any) -> RunMetrics:
         return RunMetrics(

@@ -25,6 +25,14 @@ length however well the obstacle was walked round. See docs/paper-notes.md, "Obs
 efficiency E_oa". ``bypasses`` counts the completed bypasses of every shape (sphere, cylinder, box); E_oa
 needs a circle's radius, so it is defined for cylinders only (NaN when none was bypassed).
 
+``topology_stability_bypass`` is S_ta (eq. 9, read as in :mod:`netswarm.metrics`) over only the control
+rounds inside completed bypass windows, pooled (Fig. 13(a) compares stability "in the whole process of
+obstacle avoidance"); NaN when there was no bypass. A window's rounds run from the one after its walker's
+U (the hit round's change is measured against the round before) to the one in which every robot is past
+V, the same span as the swarm reading's travel. The window opens at the winner's U, known only at V, so
+the accumulator marks the run's eq. (9) counts (``MetricsAccumulator.stability_mark``) at every walker's U
+and takes the winner's difference when the bypass completes.
+
 Election (leaderless swarms), from the robots' roles: ``election_claims`` (claims made),
 ``election_competing_max`` (most robots acting as temporary leader at one round), ``election_converge_s``
 (first claim until one leader remains and every live robot is in the election, mean over elections),
@@ -42,6 +50,7 @@ from numpy.typing import NDArray
 
 from netswarm.config import Scenario
 from netswarm.geometry.obstacles import Cylinder, Obstacles, bypass_angle_rad, obstacle_avoidance_efficiency
+from netswarm.metrics import MetricsAccumulator
 from netswarm.obstacles_config import HandRule
 from netswarm.radio.packets import Role
 
@@ -54,11 +63,13 @@ BoolArray = NDArray[np.bool_]
 
 @dataclass
 class _Hit:
-    """A walker's hit point U on ``obstacle``, with every robot's odometer then."""
+    """A walker's hit point U on ``obstacle``, with every robot's odometer then and the eq. (9) counts at
+    the end of that round (set by the round's :meth:`ObstacleMetricsAccumulator.observe`)."""
 
     obstacle: int
     u: FloatArray
     odometer_m: FloatArray
+    stability_mark: tuple[IntArray, int] | None = None
 
 
 @dataclass
@@ -71,6 +82,7 @@ class _Bypass:
     v: FloatArray
     along: FloatArray  # path direction at V
     walker_m: float  # the distance the walker travelled from its U to V
+    stability_mark: tuple[IntArray, int]  # eq. (9) counts at U
 
 
 @dataclass
@@ -86,6 +98,8 @@ class ObstacleMetricsAccumulator:
     hits: dict[int, _Hit] = field(default_factory=dict)  # walker -> its latest U
     open: list[_Bypass] = field(default_factory=list)
     completed: int = 0
+    window_changes: IntArray = field(init=False)  # eq. (9)'s sum over bypass windows, per robot
+    window_rounds: int = 0  # and their Q
     efficiencies_walker: list[float] = field(default_factory=list)
     efficiencies_swarm: list[float] = field(default_factory=list)
     claims: int = 0
@@ -97,6 +111,7 @@ class ObstacleMetricsAccumulator:
 
     def __post_init__(self) -> None:
         self.inside_ever = np.zeros(self.n_robots, dtype=bool)
+        self.window_changes = np.zeros(self.n_robots, dtype=np.int64)
 
     @classmethod
     def for_scenario(cls, scenario: Scenario, obstacles: Obstacles) -> ObstacleMetricsAccumulator:
@@ -116,15 +131,19 @@ class ObstacleMetricsAccumulator:
         """``robot``'s walk ended at V: the bypass of the obstacle it hit, from its U, opens (unless one of
         that obstacle is still under way)."""
         hit = self.hits.pop(robot, None)
-        if hit is None or any(b.obstacle == hit.obstacle for b in self.open):
+        if hit is None or hit.stability_mark is None or any(b.obstacle == hit.obstacle for b in self.open):
             return
         walked = float(odometer_m[robot] - hit.odometer_m[robot])
         self.open.append(_Bypass(hit.obstacle, hit.u, hit.odometer_m, np.array(v, dtype=float),
-                                 np.array(along, dtype=float), walked))
+                                 np.array(along, dtype=float), walked, hit.stability_mark))
 
     # ------------------------------------------------------------------------------ per step
     def observe(self, true_pos: FloatArray, alive: BoolArray, odometer_m: FloatArray,
-                arrived: BoolArray) -> None:
+                arrived: BoolArray, stability: MetricsAccumulator) -> None:
+        """One control round of travel, after ``stability`` (the run's accumulator) has observed it."""
+        for hit in self.hits.values():
+            if hit.stability_mark is None:
+                hit.stability_mark = stability.stability_mark()
         near = self.obstacles.nearest(true_pos)
         d = near.distance_m[alive]
         if d.shape[0]:
@@ -137,6 +156,9 @@ class ObstacleMetricsAccumulator:
             if past[alive].all():
                 done.append(b)
                 self.completed += 1
+                changes, rounds = stability.stability_mark()
+                self.window_changes += changes - b.stability_mark[0]
+                self.window_rounds += rounds - b.stability_mark[1]
                 shape = self.obstacles.shapes[b.obstacle]
                 if isinstance(shape, Cylinder):
                     travel = float(np.mean((odometer_m - b.odometer_start_m)[alive]))
@@ -169,6 +191,13 @@ class ObstacleMetricsAccumulator:
             self._release_s = math.nan
 
     # ------------------------------------------------------------------------------ results
+    def _window_stability(self) -> float:
+        if not self.completed:
+            return math.nan
+        if self.window_rounds <= 0:
+            return 1.0
+        return float(np.mean(1.0 - self.window_changes / self.window_rounds))
+
     def finish(self) -> dict[str, Any]:
         def mean(xs: list[float]) -> float:
             return float(np.mean(xs)) if xs else math.nan
@@ -180,6 +209,7 @@ class ObstacleMetricsAccumulator:
             "obstacle_efficiency": mean(self.efficiencies_walker),
             "obstacle_efficiency_walker": mean(self.efficiencies_walker),
             "obstacle_efficiency_swarm": mean(self.efficiencies_swarm),
+            "topology_stability_bypass": self._window_stability(),
             "election_claims": self.claims,
             "election_competing_max": self.competing_max,
             "election_converge_s": mean(self.converge_s),

@@ -315,14 +315,15 @@ class _Run:
                                       {"robot": r, "travel_time_s": now - self.travel_start_s})
 
         connected = True
-        if self.travelling and self.obstacle_metrics is not None:
-            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived)
         if self.travelling:
             d = np.take(world.pos, view.owner, axis=0) - np.take(world.pos, view.neighbour, axis=0)
             connected = self.metrics.observe(
                 alive=world.alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                 table_keys=view.keys(self.n), table_age_s=now - view.heard_at_s,
                 table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+        if self.travelling and self.obstacle_metrics is not None:  # after self.metrics: it reads its counts
+            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived,
+                                          self.metrics)
         if self.rec.wants_steps():
             self.rec.on_step(StepSnapshot(
                 t_s=now, travelling=self.travelling, true_position=world.pos.copy(),

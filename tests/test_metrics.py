@@ -198,3 +198,15 @@ def test_finish_reports_neighbour_deviation_and_table_errors():
     assert r.table_age_mean_s == pytest.approx(2.0)
     assert r.table_missing_fraction == pytest.approx(0.5)  # key 1*4+0 is missing from the tables
     assert r.table_out_of_range_fraction == pytest.approx(0.5)
+
+
+def test_stability_mark_difference_gives_the_counts_between_two_marks():
+    acc = MetricsAccumulator(N, RC, RD)
+    _observe(acc, keys=BASE_KEYS)
+    _observe(acc, keys=[*BASE_KEYS, _key(0, 3)])  # robot 0 changes
+    start = acc.stability_mark()
+    _observe(acc, keys=[*BASE_KEYS, _key(0, 3), _key(3, 0)])  # robot 3 changes
+    _observe(acc, keys=[*BASE_KEYS, _key(0, 3), _key(3, 0)])
+    end = acc.stability_mark()
+    np.testing.assert_array_equal(end[0] - start[0], [0, 0, 0, 1])
+    assert end[1] - start[1] == 2

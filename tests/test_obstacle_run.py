@@ -59,6 +59,12 @@ def test_leaderless_swarm_goes_round_the_obstacle_whole_and_arrives(leaderless) 
     assert 0.0 < m.obstacle_efficiency <= 1.5
 
 
+def test_topology_stability_over_the_bypass_is_reported_beside_the_whole_run_one(leaderless) -> None:
+    m = leaderless[0].metrics
+    assert 0.0 <= m.topology_stability_bypass <= 1.0
+    assert m.topology_stability_bypass != m.topology_stability  # other rounds: not the same mean
+
+
 def test_leaderless_swarm_elects_one_temporary_leader_and_returns_to_leaderless(leaderless) -> None:
     result, rec = leaderless
     kinds = rec.kinds()
@@ -103,6 +109,7 @@ def test_runs_without_obstacles_report_no_obstacle_metrics() -> None:
     m = run(parse_scenario({"name": "plain", "swarm": {"n_robots": 4},
                             "path": {"kind": "line", "length_m": 1500.0}}), seed=1).metrics
     assert m.bypasses == 0 and m.election_claims == 0 and m.robots_inside_obstacle == 0
+    assert np.isnan(m.topology_stability_bypass)
 
 
 @pytest.mark.parametrize("shape", [

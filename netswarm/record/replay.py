@@ -204,7 +204,8 @@ class _ObstacleReplay:
         elif kind in ("walk_hit", "walk_resume"):
             self.walks.append((kind, d))
 
-    def step(self, t_s: float, pos: FloatArray, alive: NDArray[np.bool_], rows: Any) -> None:
+    def step(self, t_s: float, pos: FloatArray, alive: NDArray[np.bool_], rows: Any,
+             stability: MetricsAccumulator) -> None:
         acc = self.acc
         if acc is None:
             return
@@ -217,7 +218,7 @@ class _ObstacleReplay:
                 acc.on_hit(int(d["robot"]), int(d["obstacle"]), np.array(d["point"]), odometer)
             else:
                 acc.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]), odometer)
-        acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool))
+        acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool), stability)
         self.claims, self.released, self.walks = 0, False, []
 
     def finish(self) -> dict[str, Any]:
@@ -276,13 +277,12 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst,
                                 travelling=st.travelling)
             if st.travelling:
-                obs.step(st.t_s, pos, alive, rows)
-            if st.travelling:
                 owner, nbr = tables.keys // n, tables.keys % n
                 d = np.take(pos, owner, axis=0) - np.take(pos, nbr, axis=0)
                 acc.observe(alive=alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                             table_keys=tables.keys, table_age_s=st.t_s - tables.heard,
                             table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+                obs.step(st.t_s, pos, alive, rows, acc)  # after acc, as in the run: it reads acc's counts
             last, last_pairs = st, pairs
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
