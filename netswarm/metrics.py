@@ -3,7 +3,9 @@
 Motion metrics: travel time T_travel (mean of the robots' arrival times; plus completion, the last one),
 travel distance L_travel (mean), travel efficiency E_ff = path length / L_travel, travel variance index
 L_var (Jain's index, eq. 8), topology stability S_ta (eq. 9, read as Mean_i{1 - sum_j u_j^i / Q}, on the
-neighbour tables), fraction of control steps with a connected true Rc-graph, member loss at the end,
+neighbour tables), fraction of control steps with a connected true Rc-graph, whether it was ever split
+(disconnected at any control step of travel) and for how long at most (the longest run of consecutive
+disconnected steps, in seconds of the control period), member loss at the end,
 deviation of true neighbour distances from Rd, and the closest approach of two robots.
 
 Network metrics: packet delivery ratio and latency (from the medium's counters), and how stale and wrong
@@ -90,6 +92,8 @@ class RunMetrics:
     travel_variance_index: float
     topology_stability: float
     connected_fraction: float
+    ever_split: bool
+    longest_split_s: float
     member_loss: int
     neighbour_deviation_mean_m: float
     neighbour_deviation_max_m: float
@@ -136,12 +140,15 @@ class RunMetrics:
 class MetricsAccumulator:
     """Per-step observations during travel, folded into running sums."""
 
-    def __init__(self, n_robots: int, range_m: float, desired_m: float) -> None:
+    def __init__(self, n_robots: int, range_m: float, desired_m: float, control_period_s: float) -> None:
         self.n = n_robots
         self.range_m = range_m
         self.desired_m = desired_m
+        self.control_period_s = control_period_s
         self.steps = 0
         self.connected_steps = 0
+        self.split_steps_run = 0  # consecutive disconnected steps up to the last one observed
+        self.split_steps_longest = 0
         self.changes = np.zeros(n_robots, dtype=np.int64)
         self._prev_keys: IntArray | None = None
         self._prev_graph: tuple[IntArray, IntArray, BoolArray, bool] | None = None
@@ -174,6 +181,8 @@ class MetricsAccumulator:
             connected = alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
             self._prev_graph = (src, dst, alive.copy(), connected)
         self.connected_steps += int(connected)
+        self.split_steps_run = 0 if connected else self.split_steps_run + 1
+        self.split_steps_longest = max(self.split_steps_longest, self.split_steps_run)
 
         # eq. (9): u_j^i = 1 when robot i's neighbour set differs from the previous round's.
         if self._prev_keys is not None and not np.array_equal(self._prev_keys, table_keys):
@@ -219,6 +228,8 @@ class MetricsAccumulator:
         return RunMetrics(
             topology_stability=self.stability(),
             connected_fraction=self.connected_steps / self.steps if self.steps else 1.0,
+            ever_split=self.split_steps_longest > 0,
+            longest_split_s=self.split_steps_longest * self.control_period_s,
             neighbour_deviation_mean_m=self.dev_sum / self.dev_count if self.dev_count else float("nan"),
             neighbour_deviation_max_m=self.dev_max,
             final_neighbour_deviation_mean_m=self.last_dev_mean,

@@ -148,7 +148,7 @@ class _Run:
             if lc.strategy is Strategy.LEADERLESS:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
-        self.metrics = MetricsAccumulator(n, rc, rd)
+        self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
         self.travelling = False
         self.travel_start_s = float("nan")
         self.init_biconnected = False

@@ -14,6 +14,7 @@ from netswarm.metrics import MetricsAccumulator, components, jain_index
 N = 4
 RC = 300.0
 RD = 260.0
+PERIOD = 0.5
 _E_I = np.zeros(0, dtype=np.int64)
 _E_F = np.zeros(0, dtype=np.float64)
 
@@ -126,7 +127,7 @@ BASE_KEYS = [_key(0, 1), _key(1, 0), _key(1, 2), _key(2, 1), _key(2, 3), _key(3,
 
 
 def test_stability_is_one_when_table_keys_never_change():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     for _ in range(6):
         _observe(acc, keys=BASE_KEYS)
     assert acc.stability() == 1.0
@@ -135,7 +136,7 @@ def test_stability_is_one_when_table_keys_never_change():
 def test_stability_drops_by_one_over_nq_when_one_robot_changes_once():
     steps = 6
     q = steps - 1  # transitions between consecutive observations
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     for t in range(steps):
         keys = [*BASE_KEYS, _key(0, 3)] if t >= 3 else BASE_KEYS  # robot 0 gains a neighbour once
         _observe(acc, keys=keys)
@@ -145,7 +146,7 @@ def test_stability_drops_by_one_over_nq_when_one_robot_changes_once():
 def test_stability_counts_each_changed_step_per_robot():
     steps = 5
     q = steps - 1
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     for t in range(steps):
         # robot 2 loses neighbour 3 at t=2 and gets it back at t=3: two changed transitions
         keys = [k for k in BASE_KEYS if k != _key(2, 3)] if t == 2 else BASE_KEYS
@@ -155,24 +156,24 @@ def test_stability_counts_each_changed_step_per_robot():
 
 
 def test_stability_with_single_observation_is_one():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     _observe(acc, keys=BASE_KEYS)
     assert acc.stability() == 1.0
 
 
 def test_observe_reports_connectivity_of_true_graph():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     assert _observe(acc, keys=BASE_KEYS) is True
     assert _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (2, 3))) is False
 
 
 def test_dead_isolated_robot_does_not_break_connectivity():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     assert _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (1, 2)), alive=[True, True, True, False]) is True
 
 
 def test_connected_fraction_counts_connected_steps():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     pattern = [True, True, False, True, False]
     for ok in pattern:
         _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (1, 2), (2, 3)) if ok else ((0, 1), (2, 3)))
@@ -185,7 +186,7 @@ def test_connected_fraction_counts_connected_steps():
 
 
 def test_finish_reports_neighbour_deviation_and_table_errors():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     src, dst = _edges([(0, 1)])
     acc.observe(alive=np.ones(N, dtype=bool), src=src, dst=dst,
                 dist=np.array([250.0, 280.0]), near_dist=np.array([250.0, 280.0]),
@@ -201,7 +202,7 @@ def test_finish_reports_neighbour_deviation_and_table_errors():
 
 
 def test_stability_mark_difference_gives_the_counts_between_two_marks():
-    acc = MetricsAccumulator(N, RC, RD)
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
     _observe(acc, keys=BASE_KEYS)
     _observe(acc, keys=[*BASE_KEYS, _key(0, 3)])  # robot 0 changes
     start = acc.stability_mark()
@@ -210,3 +211,22 @@ def test_stability_mark_difference_gives_the_counts_between_two_marks():
     end = acc.stability_mark()
     np.testing.assert_array_equal(end[0] - start[0], [0, 0, 0, 1])
     assert end[1] - start[1] == 2
+
+
+def test_ever_split_and_longest_split_s_from_the_longest_run_of_disconnected_steps():
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
+    split = ((0, 1), (2, 3))
+    for ok in [True, False, True, False, False, False, True, False, False]:
+        _observe(acc, keys=BASE_KEYS, pairs=((0, 1), (1, 2), (2, 3)) if ok else split)
+    r = acc.finish(**_FINISH_FIELDS)
+    assert r.ever_split is True
+    assert r.longest_split_s == pytest.approx(3 * PERIOD)
+
+
+def test_a_swarm_never_split_reports_no_split():
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
+    for _ in range(4):
+        _observe(acc, keys=BASE_KEYS)
+    r = acc.finish(**_FINISH_FIELDS)
+    assert r.ever_split is False
+    assert r.longest_split_s == 0.0

@@ -29,7 +29,7 @@ class Feed:
         self.n = n
         obstacles = Obstacles((shape if shape is not None else Cylinder(np.zeros(3), R),))
         self.acc = ObstacleMetricsAccumulator(obstacles, D, counterclockwise=True, n_robots=n)
-        self.stab = MetricsAccumulator(n, 300.0, 260.0)
+        self.stab = MetricsAccumulator(n, 300.0, 260.0, 0.5)
 
     def round(self, x: float, odometer: list[float], keys: list[int] | None = None) -> None:
         n = self.n

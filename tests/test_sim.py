@@ -89,6 +89,7 @@ def test_small_perfect_network_run_arrives_intact(perfect: RunResult) -> None:
     assert m.arrived_fraction == 1.0
     assert m.member_loss == 0
     assert m.connected_fraction == 1.0
+    assert m.ever_split is False and m.longest_split_s == 0.0
     assert not m.timed_out
     assert m.packets_sent > 0
     assert m.packet_delivery_ratio == 1.0

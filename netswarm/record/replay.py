@@ -230,7 +230,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
     meta = read_metadata(path)
     sc: Scenario = parse_scenario(json.loads(meta["scenario_json"]))
     n, rc, rd = sc.swarm.n_robots, sc.radio.range_m, sc.motion.desired_distance_m
-    acc = MetricsAccumulator(n, rc, rd)
+    acc = MetricsAccumulator(n, rc, rd, sc.motion.control_period_s)
     hop_acc: Any = None
     leader = -1
     tables = _Tables(n)
