@@ -1,8 +1,9 @@
 """The paper's figures (Figs. 8-13) and the message-loss study's, drawn from sweep stores.
 
 Reads the SQLite stores written by ``netswarm sweep`` (one per sweep file, named ``<sweep name>.sqlite``)
-from a directory and writes PNGs with 95 % confidence intervals (mean +- 1.96 standard errors over the
-seeds of a point) plus ``summary.md``, the numbers behind every plotted point::
+from a directory and writes PNGs with 95 % confidence intervals (mean +- t standard errors over the n seeds
+of a point, t the 97.5 % quantile of Student's t with n - 1 degrees of freedom: 2.776 at n = 5, 1.984 at
+n = 100) plus ``summary.md``, the numbers behind every plotted point::
 
     netswarm figures out/figs --out docs/figures
     python analysis/figures.py out/figs --out docs/figures
@@ -36,9 +37,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 Row = dict[str, Any]
-Z95 = 1.96
 PATHS = ("line", "sine", "circle")
 PATH_COLOURS = {"line": "tab:blue", "sine": "tab:orange", "circle": "tab:green"}
 
@@ -64,8 +65,13 @@ class Estimate:
         return f"{self.mean:.{digits}f} ± {self.ci:.{digits}f}"
 
 
+def t95(dof: float) -> float:
+    """The two-sided 95 % quantile of Student's t with ``dof`` degrees of freedom (1.96 as dof -> inf)."""
+    return float(stats.t.ppf(0.975, dof))
+
+
 def mean_ci(values: Iterable[Any]) -> Estimate:
-    """Mean and 1.96 * standard error (sample std, ddof = 1) of the finite values; NaN/None skipped.
+    """Mean and t95(n - 1) * standard error (sample std, ddof = 1) of the n finite values; NaN/None skipped.
 
     One value has no spread estimate: its CI is NaN. No values: mean NaN, n = 0.
     """
@@ -76,7 +82,7 @@ def mean_ci(values: Iterable[Any]) -> Estimate:
         return Estimate(math.nan, math.nan, 0)
     if n == 1:
         return Estimate(float(x[0]), math.nan, 1)
-    return Estimate(float(x.mean()), Z95 * float(x.std(ddof=1)) / math.sqrt(n), n)
+    return Estimate(float(x.mean()), t95(n - 1) * float(x.std(ddof=1)) / math.sqrt(n), n)
 
 
 def _isnan(v: Any) -> bool:
@@ -94,9 +100,16 @@ def group(rows: Iterable[Row], key: Callable[[Row], Any],
 
 
 def diff_ci(a: Estimate, b: Estimate) -> Estimate:
-    """a - b for independent samples: CI half-widths add in quadrature."""
-    ci = math.hypot(a.ci, b.ci) if not (math.isnan(a.ci) or math.isnan(b.ci)) else math.nan
-    return Estimate(a.mean - b.mean, ci, min(a.n, b.n))
+    """a - b for independent samples (two :func:`mean_ci` estimates): Welch's t interval. The standard
+    errors (each CI over its t95(n - 1)) add in quadrature; the degrees of freedom are Welch-Satterthwaite's.
+    """
+    if math.isnan(a.ci) or math.isnan(b.ci):
+        return Estimate(a.mean - b.mean, math.nan, min(a.n, b.n))
+    va, vb = (a.ci / t95(a.n - 1)) ** 2, (b.ci / t95(b.n - 1)) ** 2
+    if va + vb == 0.0:
+        return Estimate(a.mean - b.mean, 0.0, min(a.n, b.n))
+    dof = (va + vb) ** 2 / (va**2 / (a.n - 1) + vb**2 / (b.n - 1))
+    return Estimate(a.mean - b.mean, t95(dof) * math.sqrt(va + vb), min(a.n, b.n))
 
 
 # --------------------------------------------------------------------------------------------- input

@@ -10,7 +10,9 @@ import typing
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
+from scipy import stats
 
 from netswarm.cli import main
 from netswarm.experiments.store import Store, metric_columns
@@ -25,27 +27,42 @@ sys.modules[_spec.name] = figures
 _spec.loader.exec_module(figures)
 
 
-def test_mean_ci_is_mean_plus_minus_1_96_standard_errors() -> None:
+def test_mean_ci_is_mean_plus_minus_t_standard_errors() -> None:
     est = figures.mean_ci([1.0, 2.0, 3.0, 4.0])
-    # sample std of 1..4 = sqrt(5/3); SE = std / 2
+    # sample std of 1..4 = sqrt(5/3); SE = std / 2; t(0.975, 3 dof) = 3.182
     assert est.mean == pytest.approx(2.5)
-    assert est.ci == pytest.approx(1.96 * math.sqrt(5.0 / 3.0) / 2.0)
+    assert est.ci == pytest.approx(3.1824 * math.sqrt(5.0 / 3.0) / 2.0, rel=1e-4)
     assert est.n == 4
+
+
+def test_mean_ci_at_five_seeds_uses_t_2_776_not_1_96() -> None:
+    values = [1.0, 2.0, 3.0, 4.0, 5.0]  # sample std sqrt(2.5)
+    est = figures.mean_ci(values)
+    assert est.ci == pytest.approx(2.7764 * math.sqrt(2.5) / math.sqrt(5.0), rel=1e-4)
+    assert figures.t95(4) == pytest.approx(2.776, abs=5e-4)
 
 
 def test_mean_ci_skips_nan_and_none_and_handles_tiny_samples() -> None:
     est = figures.mean_ci([1.0, math.nan, None, 3.0])
     assert (est.mean, est.n) == (pytest.approx(2.0), 2)
-    assert est.ci == pytest.approx(1.96 * math.sqrt(2.0) / math.sqrt(2.0))
+    assert est.ci == pytest.approx(12.7062 * math.sqrt(2.0) / math.sqrt(2.0), rel=1e-4)  # t, 1 dof
     one = figures.mean_ci([5.0])
     assert one.mean == 5.0 and math.isnan(one.ci) and one.n == 1
     none = figures.mean_ci([math.nan])
     assert none.n == 0 and math.isnan(none.mean)
 
 
-def test_difference_of_independent_estimates_adds_ci_in_quadrature() -> None:
-    d = figures.diff_ci(figures.Estimate(10.0, 3.0, 5), figures.Estimate(4.0, 4.0, 5))
-    assert (d.mean, d.ci) == (6.0, 5.0)
+def test_difference_of_independent_estimates_is_welchs_t_interval() -> None:
+    a_vals, b_vals = [1.0, 2.0, 4.0, 7.0, 11.0], [3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 9.0]
+    d = figures.diff_ci(figures.mean_ci(a_vals), figures.mean_ci(b_vals))
+    a, b = np.array(a_vals), np.array(b_vals)
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    assert d.mean == pytest.approx(a.mean() - b.mean())
+    assert d.ci == pytest.approx(stats.t.ppf(0.975, dof) * math.sqrt(va + vb))
+    # scipy's Welch test gives the same interval
+    welch = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert d.mean - d.ci == pytest.approx(welch.low) and d.mean + d.ci == pytest.approx(welch.high)
 
 
 def _record(travel_time: float) -> dict[str, Any]:
@@ -71,13 +88,13 @@ def test_store_rows_group_into_the_right_mean_and_ci_and_fig8_is_drawn(tmp_path:
     rows = figures.load_store(tmp_path / "stores" / "fig8.sqlite")
     est = figures.group(rows, lambda r: r["params"]["path.kind"], "travel_time_s")
     assert est["line"].mean == pytest.approx(900.0)
-    assert est["line"].ci == pytest.approx(1.96 * 100.0 / math.sqrt(3.0))
+    assert est["line"].ci == pytest.approx(4.3027 * 100.0 / math.sqrt(3.0), rel=1e-4)  # t, 2 dof
     assert est["sine"].ci == pytest.approx(0.0)
     code = main(["figures", str(tmp_path / "stores"), "--out", str(tmp_path / "figs"), "--no-fig12-rerun"])
     assert code == 0
     assert (tmp_path / "figs" / "fig8.png").stat().st_size > 1000
     table = (tmp_path / "figs" / "summary.md").read_text()
-    assert "| line | 5 | 3 | 900.000 ± 113.161 |" in table
+    assert "| line | 5 | 3 | 900.000 ± 248.414 |" in table
     assert "skipped fig9" in capsys.readouterr().out
 
 
