@@ -4,8 +4,10 @@ Motion metrics, all on ground truth: travel time T_travel (mean of the truly arr
 times; plus completion, the last one), travel distance L_travel (mean odometer), travel efficiency
 E_ff = path length / L_travel, travel variance index L_var (Jain's index, eq. 8), topology stability S_ta
 (eq. 9, read as Mean_i{1 - sum_j u_j^i / Q}, on the neighbour tables), fraction of control steps with a
-connected true Rc-graph, member loss at the end, deviation of true neighbour distances from Rd, and the
-closest approach of two robots.
+connected true Rc-graph, whether it was ever split (disconnected at any control step of travel) and for
+how long at most (the longest run of consecutive disconnected steps, in seconds of the control period),
+member loss at the end, deviation of true neighbour distances from Rd, and the closest approach of two
+robots.
 
 *Arrival* is what a robot decides on its belief (it stops); a metric counts it only if it is true
 (:func:`true_arrivals`). A metric that is undefined for a run is NaN (null in JSON and the store, "n/a"
@@ -105,6 +107,8 @@ class RunMetrics:
     travel_variance_index: float
     topology_stability: float
     connected_fraction: float
+    ever_split: bool
+    longest_split_s: float
     member_loss: int
     false_arrivals: int
     progress_mean_m: float
@@ -140,7 +144,10 @@ class RunMetrics:
     robots_inside_obstacle: int = 0
     obstacle_clearance_min_m: float = math.nan
     bypasses: int = 0
-    obstacle_efficiency: float = math.nan
+    obstacle_efficiency: float = math.nan  # = obstacle_efficiency_walker, the paper's E_oa
+    obstacle_efficiency_walker: float = math.nan
+    obstacle_efficiency_swarm: float = math.nan
+    topology_stability_bypass: float = math.nan
     election_claims: int = 0
     election_competing_max: int = 0
     election_converge_s: float = math.nan
@@ -153,12 +160,15 @@ class RunMetrics:
 class MetricsAccumulator:
     """Per-step observations during travel, folded into running sums."""
 
-    def __init__(self, n_robots: int, range_m: float, desired_m: float) -> None:
+    def __init__(self, n_robots: int, range_m: float, desired_m: float, control_period_s: float) -> None:
         self.n = n_robots
         self.range_m = range_m
         self.desired_m = desired_m
+        self.control_period_s = control_period_s
         self.steps = 0
         self.connected_steps = 0
+        self.split_steps_run = 0  # consecutive disconnected steps up to the last one observed
+        self.split_steps_longest = 0
         self.changes = np.zeros(n_robots, dtype=np.int64)
         self._prev_keys: IntArray | None = None
         self._prev_graph: tuple[IntArray, IntArray, BoolArray, bool] | None = None
@@ -191,6 +201,8 @@ class MetricsAccumulator:
             connected = alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
             self._prev_graph = (src, dst, alive.copy(), connected)
         self.connected_steps += int(connected)
+        self.split_steps_run = 0 if connected else self.split_steps_run + 1
+        self.split_steps_longest = max(self.split_steps_longest, self.split_steps_run)
 
         # eq. (9): u_j^i = 1 when robot i's neighbour set differs from the previous round's.
         if self._prev_keys is not None and not np.array_equal(self._prev_keys, table_keys):
@@ -227,10 +239,17 @@ class MetricsAccumulator:
         q = self.steps - 1
         return float(np.mean(1.0 - self.changes / q))
 
+    def stability_mark(self) -> tuple[IntArray, int]:
+        """The eq. (9) counts so far: (per-robot rounds with a changed neighbour set, rounds compared).
+        Two marks' difference is eq. (9)'s sum and Q over the rounds between them (a bypass window)."""
+        return self.changes.copy(), max(self.steps - 1, 0)
+
     def finish(self, **fields: Any) -> RunMetrics:
         return RunMetrics(
             topology_stability=self.stability(),
             connected_fraction=self.connected_steps / self.steps if self.steps else 1.0,
+            ever_split=self.split_steps_longest > 0,
+            longest_split_s=self.split_steps_longest * self.control_period_s,
             neighbour_deviation_mean_m=self.dev_sum / self.dev_count if self.dev_count else float("nan"),
             neighbour_deviation_max_m=self.dev_max,
             final_neighbour_deviation_mean_m=self.last_dev_mean,

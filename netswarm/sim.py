@@ -155,7 +155,7 @@ class _Run:
             if lc.strategy is Strategy.LEADERLESS:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
-        self.metrics = MetricsAccumulator(n, rc, rd)
+        self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
         self.travelling = False
         self.travel_start_s = float("nan")
         self.init_biconnected = False
@@ -284,9 +284,9 @@ class _Run:
                 "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point],
                 "along": [float(v) for v in ev.along]})
             if ev.event is BoundaryEvent.HIT:
-                self.obstacle_metrics.on_hit(ev.obstacle, ev.point, self.world.odometer_m)
+                self.obstacle_metrics.on_hit(ev.robot, ev.obstacle, ev.point, self.world.odometer_m)
             elif ev.event is BoundaryEvent.RESUME:
-                self.obstacle_metrics.on_resume(ev.obstacle, ev.point, ev.along)
+                self.obstacle_metrics.on_resume(ev.robot, ev.point, ev.along, self.world.odometer_m)
         return out
 
     # ------------------------------------------------------------------------------- the step
@@ -328,14 +328,15 @@ class _Run:
                                       {"robot": r, "travel_time_s": now - self.travel_start_s})
 
         connected = True
-        if self.travelling and self.obstacle_metrics is not None:
-            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived)
         if self.travelling:
             d = np.take(world.pos, view.owner, axis=0) - np.take(world.pos, view.neighbour, axis=0)
             connected = self.metrics.observe(
                 alive=world.alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                 table_keys=view.keys(self.n), table_age_s=now - view.heard_at_s,
                 table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+        if self.travelling and self.obstacle_metrics is not None:  # after self.metrics: it reads its counts
+            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived,
+                                          self.metrics)
         if self.rec.wants_steps():
             self.rec.on_step(StepSnapshot(
                 t_s=now, travelling=self.travelling, true_position=world.pos.copy(),

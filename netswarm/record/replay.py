@@ -204,7 +204,8 @@ class _ObstacleReplay:
         elif kind in ("walk_hit", "walk_resume"):
             self.walks.append((kind, d))
 
-    def step(self, t_s: float, pos: FloatArray, alive: NDArray[np.bool_], rows: Any) -> None:
+    def step(self, t_s: float, pos: FloatArray, alive: NDArray[np.bool_], rows: Any,
+             stability: MetricsAccumulator) -> None:
         acc = self.acc
         if acc is None:
             return
@@ -214,10 +215,10 @@ class _ObstacleReplay:
         odometer = np.array(rows["odometer_m"])
         for kind, d in self.walks:
             if kind == "walk_hit":
-                acc.on_hit(int(d["obstacle"]), np.array(d["point"]), odometer)
+                acc.on_hit(int(d["robot"]), int(d["obstacle"]), np.array(d["point"]), odometer)
             else:
-                acc.on_resume(int(d["obstacle"]), np.array(d["point"]), np.array(d["along"]))
-        acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool))
+                acc.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]), odometer)
+        acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool), stability)
         self.claims, self.released, self.walks = 0, False, []
 
     def finish(self) -> dict[str, Any]:
@@ -229,7 +230,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
     meta = read_metadata(path)
     sc: Scenario = parse_scenario(json.loads(meta["scenario_json"]))
     n, rc, rd = sc.swarm.n_robots, sc.radio.range_m, sc.motion.desired_distance_m
-    acc = MetricsAccumulator(n, rc, rd)
+    acc = MetricsAccumulator(n, rc, rd, sc.motion.control_period_s)
     hop_acc: Any = None
     leader = -1
     tables = _Tables(n)
@@ -276,13 +277,12 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst, pos,
                                 travelling=st.travelling)
             if st.travelling:
-                obs.step(st.t_s, pos, alive, rows)
-            if st.travelling:
                 owner, nbr = tables.keys // n, tables.keys % n
                 d = np.take(pos, owner, axis=0) - np.take(pos, nbr, axis=0)
                 acc.observe(alive=alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                             table_keys=tables.keys, table_age_s=st.t_s - tables.heard,
                             table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+                obs.step(st.t_s, pos, alive, rows, acc)  # after acc, as in the run: it reads acc's counts
             last, last_pairs = st, pairs
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
