@@ -277,7 +277,7 @@ class MotionConfig(_Frozen):
     attraction: AttractionLaw = AttractionLaw.SPRING
     spring_gain: PositiveFloat | None = None
     force_scale_m: PositiveFloat = 40.0
-    guidance_cap_m: PositiveFloat | None = 80.0
+    guidance_cap_m: PositiveFloat | None = 100.0
     lateral_gain: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
     waypoint_rule: WaypointRule = WaypointRule.PASSED
     waypoint_radius_m: PositiveFloat = 60.0
@@ -412,14 +412,12 @@ class Profile(StrEnum):
 # The fields each profile sets (dotted keys). The field declarations' defaults are the fidelity values.
 PROFILES: dict[Profile, dict[str, Any]] = {
     Profile.FIDELITY: {
-        "motion.guidance_cap_m": 80.0,
         "motion.stop_slack": "all",
         "adaptive.ratio_max": 3.0,
         "adaptive.stable_rule": "desired",
         "run.init_repair": True,
     },
     Profile.ORIGINAL: {
-        "motion.guidance_cap_m": 100.0,
         "motion.stop_slack": "followers",
         "adaptive.ratio_max": 1.5,
         "adaptive.stable_rule": "range",

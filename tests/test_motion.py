@@ -116,8 +116,8 @@ def test_robot_with_empty_table_moves_toward_next_waypoint_below_vmax():
     speed = float(np.linalg.norm(v))
     assert 0.0 < speed < ctl.cfg.motion.v_max_mps
     np.testing.assert_allclose(v / speed, [1.0, 0.0, 0.0], atol=1e-12)
-    # F_G is capped at 80 m, beta_G = beta_T = 1/2 and F_T = 0, so |F_RS| = 40 m and s = 40 m
-    assert speed == pytest.approx(math.atan(40.0 / 40.0) * 2.0 / math.pi * 20.0)
+    # F_G is capped at 100 m, beta_G = beta_T = 1/2 and F_T = 0, so |F_RS| = 50 m and s = 40 m
+    assert speed == pytest.approx(math.atan(50.0 / 40.0) * 2.0 / math.pi * 20.0)
     assert out.newly_arrived.shape == (0,)
 
 

@@ -245,11 +245,11 @@ def test_ideal_channel_refuses_a_loss_model() -> None:
 
 def test_original_profile_restores_the_first_readings_unless_a_field_is_set() -> None:
     sc = parse_scenario({"profile": "original", "adaptive": {"ratio_max": 2.0}})
-    assert sc.motion.guidance_cap_m == 100.0 and sc.run.init_repair is False
+    assert sc.motion.stop_slack == "followers" and sc.run.init_repair is False
     assert sc.adaptive.ratio_max == 2.0 and sc.adaptive.stable_rule == "range"
     # Switching profile by override brings the profile's readings, as a sweep grid over it would.
     back = sc.with_overrides({"profile": "fidelity"})
-    assert back.motion.guidance_cap_m == 80.0 and back.adaptive.ratio_max == 3.0
+    assert back.motion.stop_slack == "all" and back.adaptive.ratio_max == 3.0
     assert back.adaptive.stable_rule == "desired" and back.run.init_repair is True
 
 
