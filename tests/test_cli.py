@@ -214,3 +214,40 @@ def test_run_of_an_obstacle_scenario_prints_obstacle_metrics_and_protocol_events
     record = json.loads((tmp_path / "obs-seed1.json").read_text())
     kinds = [e["kind"] for e in record["events"]]
     assert kinds[0] == "travel_start" and "claim" in kinds and "release" in kinds
+
+
+# ------------------------------------------------------------------------------------------------ table
+def _sample_metrics(**values: object) -> dict:
+    import math
+    import typing
+
+    hints = typing.get_type_hints(RunMetrics)
+    sample = {int: 0, float: 1.0, bool: False, str: "leaderless"}
+    m = {name: sample[hints[name]] for name in RunMetrics.__dataclass_fields__}
+    m["obstacle_clearance_min_m"] = math.nan  # NaN: a run without obstacles
+    m.update(values)
+    return m
+
+
+def test_metrics_table_shows_split_rows_and_no_obstacle_rows_without_obstacles(capsys, monkeypatch) -> None:
+    from netswarm.cli import _print_metrics
+
+    monkeypatch.setenv("COLUMNS", "200")
+    _print_metrics(_sample_metrics(ever_split=True, longest_split_s=12.5), "t", 0.0)
+    out = capsys.readouterr().out
+    assert "Rc-graph ever split" in out and "True" in out
+    assert "Longest split (consecutive steps)" in out and "12.5 s" in out
+    assert "E_oa" not in out and "S_ta in bypasses" not in out
+
+
+def test_metrics_table_shows_both_e_oa_and_bypass_stability_for_obstacle_runs(capsys, monkeypatch) -> None:
+    from netswarm.cli import _print_metrics
+
+    monkeypatch.setenv("COLUMNS", "200")
+    _print_metrics(_sample_metrics(obstacle_clearance_min_m=120.0, obstacle_efficiency=0.987,
+                                   obstacle_efficiency_walker=0.987, obstacle_efficiency_swarm=0.541,
+                                   topology_stability_bypass=0.9924), "t", 0.0)
+    out = capsys.readouterr().out
+    assert "E_oa (walker U->V)" in out and "0.987" in out
+    assert "E_oa over the whole-swarm window" in out and "0.541" in out
+    assert "Topology stability S_ta in bypasses" in out and "0.9924" in out

@@ -168,3 +168,20 @@ def test_prune_deletes_only_this_sweeps_rows_the_file_no_longer_produces(tmp_pat
         assert store.prune("st", {s.key for s in new}) == len(old)
         assert set(store.statuses("st")) == {s.key for s in new}
         assert set(store.statuses("other")) == {s.key for s in other}
+
+
+def test_bypass_and_split_metrics_get_typed_columns_and_round_trip(tmp_path: Path) -> None:
+    cols = metric_columns()
+    assert cols["ever_split"] == "INTEGER" and cols["longest_split_s"] == "REAL"
+    for name in ("obstacle_efficiency_walker", "obstacle_efficiency_swarm", "topology_stability_bypass"):
+        assert cols[name] == "REAL"
+    new = {"ever_split": True, "longest_split_s": 2.5, "obstacle_efficiency_walker": 0.9,
+           "obstacle_efficiency_swarm": 0.5, "topology_stability_bypass": math.nan}
+    path = tmp_path / "s.sqlite"
+    with Store(path) as store:
+        store.put_result(_specs()[0], {**_result(1), **new})
+        assert set(new) <= set(store.columns)
+    (row,) = results(path)
+    assert row["ever_split"] is True and row["longest_split_s"] == 2.5
+    assert (row["obstacle_efficiency_walker"], row["obstacle_efficiency_swarm"]) == (0.9, 0.5)
+    assert math.isnan(row["topology_stability_bypass"])
