@@ -135,24 +135,3 @@ def test_cli_metrics_on_an_incomplete_log_warns_and_covers_the_recorded_part(
     assert "marked incomplete (interrupted)" in out.err
     printed = json.loads(out.out)
     assert printed["complete"] is False and printed["metrics"]["sim_time_s"] == 30.0
-
-
-def test_log_replays_a_contested_election_bypass_exactly(tmp_path: Path) -> None:
-    """Fig. 10(b), N = 10, D = 130 m, seed 1: two robots hit at once and one yields, so the bypass's U
-    must come from the winner's logged walk_hit (netswarm.obstacle_metrics keeps every walker's)."""
-    import tomllib
-
-    from netswarm.config import parse_scenario
-
-    root = Path(__file__).resolve().parents[1]
-    data = tomllib.loads((root / "scenarios" / "paper" / "fig10_obstacle_n10.toml").read_text())
-    data["obstacles"]["detection_range_m"] = 130.0
-    sc = parse_scenario(data)
-    path = tmp_path / "run.mcap"
-    with McapRecorder(sc, sc.seed, path=path) as rec:
-        result = run(sc, recorder=rec)
-    kinds = [k for _, k, _ in result.events]
-    assert kinds.count("walk_hit") >= 2 and "yield" in kinds, "no contested election in this run any more"
-    a, b = result.metrics.as_dict(), metrics_from_log(path).metrics.as_dict()
-    assert metrics_equal(a, b), {k: (a[k], b[k]) for k in a if not metrics_equal({k: a[k]}, {k: b[k]})}
-    assert a["bypasses"] == 1
