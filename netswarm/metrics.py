@@ -16,9 +16,10 @@ robot truly arrived (the paper's "collective motion process" is then complete).
 
 Because the back of a swarm stops a swarm-width short of T (docs/paper-notes.md, "Stopping"), L_travel
 undercounts the way to T and E_ff can exceed 1. Two progress-based metrics say what the swarm did along P:
-``travel_efficiency_progress`` = sum of true progress along P / sum of distance travelled (<= 1 up to the
-path's own discretisation), and ``travel_distance_to_t_m`` = mean of (distance travelled + distance still
-to go along P to T).
+``travel_efficiency_progress`` = sum over robots of the progress each made along P (from its own start)
+/ sum of distance travelled (<= 1 on a line; on a bend a robot on the inside can make more progress along
+the centre line than it travels), and ``travel_distance_to_t_m`` = mean of (distance travelled + distance
+still to go along P to T).
 
 Network metrics: packet delivery ratio and latency (from the medium's counters), and how stale and wrong
 the tables are: age of entries, true in-range neighbours missing from a table, entries for robots that are
@@ -111,7 +112,7 @@ class RunMetrics:
     longest_split_s: float
     member_loss: int
     false_arrivals: int
-    progress_mean_m: float
+    progress_mean_m: float  # progress made along P, from each robot's own start
     travel_efficiency_progress: float
     travel_distance_to_t_m: float
     neighbour_deviation_mean_m: float
@@ -286,8 +287,8 @@ def true_arrivals(path: Path, true_pos: FloatArray, progress: FloatArray, declar
 
 def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: float, init_time_s: float,
              init_biconnected: bool, alive: BoolArray, src: IntArray, dst: IntArray, true_pos: FloatArray,
-             odometer_m: FloatArray, arrival_s: FloatArray, counters: ChannelCounters, sim_time_s: float,
-             timed_out: bool, **extra: Any) -> RunMetrics:
+             start_pos: FloatArray, odometer_m: FloatArray, arrival_s: FloatArray,
+             counters: ChannelCounters, sim_time_s: float, timed_out: bool, **extra: Any) -> RunMetrics:
     """A run's :class:`RunMetrics` from its accumulator and its final state — the one folding shared by
     the simulation and the log reader, so that both give the same numbers.
 
@@ -304,11 +305,12 @@ def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: flo
     declared = ~np.isnan(arrival_s) & alive
     progress = progress_m(path, true_pos, hint_m=odometer_m)
     arrived = true_arrivals(path, true_pos, progress, declared, range_m)
+    made = progress - progress_m(path, start_pos, hint_m=np.zeros(n_robots))
     n_alive = int(alive.sum())
     complete = n_alive > 0 and bool(arrived[alive].all())
     dist = odometer_m[alive]
     mean_dist = float(dist.mean()) if dist.shape[0] else math.nan
-    done = progress[alive]
+    done = made[alive]
     nan = math.nan
     return acc.finish(
         n_robots=n_robots,
@@ -325,7 +327,8 @@ def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: flo
         false_arrivals=int(np.count_nonzero(declared & ~arrived)),
         progress_mean_m=float(done.mean()) if done.shape[0] else nan,
         travel_efficiency_progress=float(done.sum() / dist.sum()) if dist.sum() > 0 else nan,
-        travel_distance_to_t_m=float(np.mean(dist + (path.length_m - done))) if dist.shape[0] else nan,
+        travel_distance_to_t_m=(float(np.mean(dist + (path.length_m - progress[alive])))
+                                if dist.shape[0] else nan),
         packets_sent=counters.sent,
         packet_delivery_ratio=counters.delivery_ratio,
         latency_mean_s=counters.mean_latency_s,

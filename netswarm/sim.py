@@ -158,6 +158,7 @@ class _Run:
         self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
         self.travelling = False
         self.travel_start_s = float("nan")
+        self.start_pos = self.world.pos.copy()
         self.init_biconnected = False
         self.arrival_s = np.full(n, np.nan)
         self.done = False
@@ -374,6 +375,7 @@ class _Run:
             self.travel_started.succeed(now)
             self.init_biconnected = bic
             self.world.odometer_m[:] = 0.0
+            self.start_pos = self.world.pos.copy()
             self._event(now, "travel_start", {"biconnected": bic, "settled": settled})
 
     # ------------------------------------------------------------------------------- results
@@ -387,7 +389,8 @@ class _Run:
         metrics = fold_run(
             self.metrics, n_robots=self.n, path=self.path, range_m=self.sc.radio.range_m,
             init_time_s=self.travel_start_s, init_biconnected=self.init_biconnected, alive=alive,
-            src=src, dst=dst, true_pos=world.pos, odometer_m=world.odometer_m, arrival_s=self.arrival_s,
+            src=src, dst=dst, true_pos=world.pos, start_pos=self.start_pos, odometer_m=world.odometer_m,
+            arrival_s=self.arrival_s,
             counters=ctr,
             # The last control step, not env.now: HELLO processes wake once more before they stop.
             sim_time_s=self.end_s, timed_out=self.timed_out,

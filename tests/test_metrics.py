@@ -231,3 +231,38 @@ def test_a_swarm_never_split_reports_no_split():
     r = acc.finish(**_FINISH_FIELDS)
     assert r.ever_split is False
     assert r.longest_split_s == 0.0
+
+
+def _fold(start_x: list[float], end_x: list[float], odometer: list[float], arrival: list[float]):
+    from netswarm.config import PathConfig
+    from netswarm.geometry.paths import build_path
+    from netswarm.metrics import fold_run
+    from netswarm.radio.medium import ChannelCounters
+
+    n = len(start_x)
+    pos = lambda xs: np.array([[x, 0.0, 0.0] for x in xs])  # noqa: E731
+    src, dst = _edges([(i, i + 1) for i in range(n - 1)])
+    return fold_run(MetricsAccumulator(n, RC, RD, 0.5), n_robots=n,
+                    path=build_path(PathConfig(kind="line", length_m=1000.0)), range_m=RC,
+                    init_time_s=0.0, init_biconnected=True, alive=np.ones(n, dtype=bool), src=src, dst=dst,
+                    true_pos=pos(end_x), start_pos=pos(start_x), odometer_m=np.array(odometer),
+                    arrival_s=np.array(arrival), counters=ChannelCounters(), sim_time_s=100.0,
+                    timed_out=False)
+
+
+def test_progress_is_counted_from_each_robots_own_start():
+    # Robot 0 starts 100 m ahead of S and goes straight to T: it made 900 m of progress over 900 m.
+    m = _fold([100.0, 0.0], [1000.0, 800.0], [900.0, 800.0], [50.0, 60.0])
+    assert m.progress_mean_m == pytest.approx(850.0)
+    assert m.travel_efficiency_progress == pytest.approx(1.0)
+    # Distance travelled plus distance still to go: robot 1 stands 200 m short of T.
+    assert m.travel_distance_to_t_m == pytest.approx((900.0 + 1000.0) / 2)
+
+
+def test_a_robot_that_stopped_far_from_the_arrived_group_is_a_false_arrival():
+    # Robot 1 believes it arrived but truly stands 500 m behind robot 0 (beyond Rc): not arrived, so the
+    # paper's motion metrics are undefined and T averages the true arrival only.
+    m = _fold([0.0, 0.0], [1000.0, 500.0], [1000.0, 500.0], [50.0, 40.0])
+    assert m.false_arrivals == 1 and m.arrived_fraction == 0.5
+    assert m.travel_time_s == 50.0
+    assert math.isnan(m.travel_efficiency) and math.isnan(m.completion_time_s)

@@ -223,7 +223,9 @@ def test_progress_efficiency_stays_at_most_one_where_the_papers_e_ff_exceeds_it(
     # own progress along P, efficiency is below 1, and L plus the distance left exceeds the path.
     m = perfect.metrics
     assert m.arrived_fraction == 1.0 and m.false_arrivals == 0
-    assert m.travel_efficiency_progress <= 1.0
+    # Progress counts from each robot's own start (some start ahead of S): on a line it cannot exceed
+    # the distance travelled.
+    assert m.travel_efficiency_progress <= 1.0 + 1e-9
     assert m.travel_distance_to_t_m >= m.path_length_m * 0.999
 
 

@@ -240,6 +240,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
     arrival_s = np.full(n, np.nan)
     last: _State | None = None
     last_pairs: Any = None
+    start_pos = np.zeros((n, 3))
     steps = 0
     obs = _ObstacleReplay(sc)
     for topic, data in _messages(path, ["/events", "/radio/packets", "/tables/changes", "/robots/state"]):
@@ -283,16 +284,18 @@ def metrics_from_log(path: Path) -> LogMetrics:
                             table_keys=tables.keys, table_age_s=st.t_s - tables.heard,
                             table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
                 obs.step(st.t_s, pos, alive, rows, acc)  # after acc, as in the run: it reads acc's counts
+            if not st.travelling:
+                start_pos = pos  # the last untravelled step is the one travel started at
             last, last_pairs = st, pairs
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
-    return LogMetrics(_finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, travel_start_s,
-                              init_bic, arrival_s, obs.finish()),
+    return LogMetrics(_finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, start_pos,
+                              travel_start_s, init_bic, arrival_s, obs.finish()),
                       channel.c, meta, meta.get("complete") == "true", steps)
 
 
 def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ctr: ChannelCounters,
-            last: _State, pairs: Any, travel_start_s: float, init_bic: bool,
+            last: _State, pairs: Any, start_pos: FloatArray, travel_start_s: float, init_bic: bool,
             arrival_s: FloatArray, extra: dict[str, Any]) -> RunMetrics:
     """The same folding as ``netswarm.sim._Run.finish``, from the last logged step."""
     rows = last.rows
@@ -302,7 +305,7 @@ def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ct
     return fold_run(
         acc, n_robots=sc.swarm.n_robots, path=build_path(sc.path), range_m=sc.radio.range_m,
         init_time_s=travel_start_s, init_biconnected=init_bic, alive=alive, src=src, dst=dst,
-        true_pos=np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1),
+        true_pos=np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1), start_pos=start_pos,
         odometer_m=np.array(rows["odometer_m"]), arrival_s=arrival_s, counters=ctr,
         sim_time_s=last.t_s, timed_out=not all_done, strategy=str(sc.leader.strategy), leader_id=leader,
         **(hop_acc.finish() if hop_acc is not None else {}),

@@ -1,0 +1,162 @@
+"""The paper-fidelity tables: Figs. 4, 5, 8 and 13(b) under ideal information and over the 1 Hz channel.
+
+Reads the stores of ``sweep_fig8.toml``, ``sweep_fig5.toml``, ``sweep_fig13b.toml`` and ``sweep_fig11.toml``
+(each optional) from a directory and prints the Markdown tables ``docs/reproduction.md`` quotes, each
+cell a mean with its t-based 95 % CI over the seeds (``figures.mean_ci``)::
+
+    python analysis/fidelity.py out/figs > /tmp/fidelity.md
+
+Columns: T (mean truly-arrived arrival time), E_ff (the paper's, path length / mean distance) and E_ff on
+progress (progress along P / distance travelled), L (mean distance) and L + left (distance travelled plus
+distance still to go along P), L_var, and per cell how many runs had every robot arrive, lost a member,
+were ever split and started travel from a non-biconnected swarm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+from figures import Estimate, diff_ci, mean_ci  # the sibling script's statistics (t-based CIs)
+
+from netswarm.experiments.store import results
+
+Row = dict[str, Any]
+PATHS = ("line", "sine", "circle")
+CHANNELS = ("ideal", "hello")
+
+
+def _p(r: Row, key: str, default: Any = None) -> Any:
+    return r["params"].get(key, default)
+
+
+def _count(rows: list[Row], pred: Any) -> int:
+    return sum(1 for r in rows if pred(r))
+
+
+def _est(rows: list[Row], metric: str) -> Estimate:
+    return mean_ci(r.get(metric) for r in rows)
+
+
+def _ratio_ci(a: Estimate, b: Estimate) -> tuple[float, float]:
+    """a / b - 1 and the half-width of its 95 % CI (first-order: the CI of a - b over b)."""
+    d = diff_ci(a, b)
+    return a.mean / b.mean - 1.0, d.ci / b.mean
+
+
+def fig8(rows: list[Row]) -> str:
+    out = ["| channel | path | N | T (s) | E_ff | E_ff progress | L (m) | L + left (m) | L_var | all arrived "
+           "| member loss | ever split | init not biconn. |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, str, int], list[Row]] = defaultdict(list)
+    for r in rows:
+        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"))].append(r)
+    for ch in CHANNELS:
+        for path in PATHS:
+            for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
+                c = cells[(ch, path, n)]
+                out.append(
+                    f"| {ch} | {path} | {n} | {_est(c, 'travel_time_s').fmt(0)} "
+                    f"| {_est(c, 'travel_efficiency').fmt(3)} "
+                    f"| {_est(c, 'travel_efficiency_progress').fmt(4)} "
+                    f"| {_est(c, 'travel_distance_m').fmt(0)} | {_est(c, 'travel_distance_to_t_m').fmt(0)} "
+                    f"| {_est(c, 'travel_variance_index').fmt(4)} "
+                    f"| {_count(c, lambda r: r['arrived_fraction'] == 1.0)}/{len(c)} "
+                    f"| {_count(c, lambda r: r['member_loss'] > 0)} | {_count(c, lambda r: r['ever_split'])} "
+                    f"| {_count(c, lambda r: not r['init_biconnected'])} |")
+    out += ["", "Curved paths' time cost against the line (T_path / T_line - 1, same channel and N):", "",
+            "| channel | N | sine | circle |", "|---|---|---|---|"]
+    for ch in CHANNELS:
+        for n in sorted({k[2] for k in cells if k[0] == ch}):
+            line = _est(cells[(ch, "line", n)], "travel_time_s")
+            parts = []
+            for path in ("sine", "circle"):
+                rel, ci = _ratio_ci(_est(cells[(ch, path, n)], "travel_time_s"), line)
+                parts.append(f"{100 * rel:+.1f} % ± {100 * ci:.1f}")
+            out.append(f"| {ch} | {n} | {parts[0]} | {parts[1]} |")
+    return "\n".join(out)
+
+
+def fig5(rows: list[Row]) -> str:
+    out = ["| channel | runs | leader front (s) | front within 300 s | T (s) | E_ff | E_ff progress "
+           "| all arrived | member loss | ever split |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for ch in CHANNELS:
+        c = [r for r in rows if _p(r, "radio.channel", "hello") == ch]
+        if not c:
+            continue
+        front = [r.get("leader_front_s") for r in c]
+        within = sum(1 for f in front if f is not None and not math.isnan(f) and f <= 300.0)
+        out.append(f"| {ch} | {len(c)} | {_est(c, 'leader_front_s').fmt(0)} | {within}/{len(c)} "
+                   f"| {_est(c, 'travel_time_s').fmt(0)} | {_est(c, 'travel_efficiency').fmt(3)} "
+                   f"| {_est(c, 'travel_efficiency_progress').fmt(4)} "
+                   f"| {_count(c, lambda r: r['arrived_fraction'] == 1.0)}/{len(c)} "
+                   f"| {_count(c, lambda r: r['member_loss'] > 0)} "
+                   f"| {_count(c, lambda r: r['ever_split'])} |")
+    return "\n".join(out)
+
+
+def fig13b(rows: list[Row]) -> str:
+    out = ["| channel | path | N | T adaptive (s) | T fixed (s) | time saved |", "|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, str, int, bool], list[Row]] = defaultdict(list)
+    for r in rows:
+        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"),
+               bool(_p(r, "adaptive.enabled", True)))].append(r)
+    for ch in CHANNELS:
+        for path in PATHS:
+            for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
+                ad = _est(cells[(ch, path, n, True)], "travel_time_s")
+                fixed = _est(cells[(ch, path, n, False)], "travel_time_s")
+                _, ci = _ratio_ci(fixed, ad)
+                saved = 1.0 - ad.mean / fixed.mean
+                # CI of the saving 1 - a/f from that of f/a - 1 (same first-order interval, rescaled)
+                out.append(f"| {ch} | {path} | {n} | {ad.fmt(0)} | {fixed.fmt(0)} "
+                           f"| {100 * saved:.1f} % ± {100 * ci * ad.mean / fixed.mean:.1f} |")
+    return "\n".join(out)
+
+
+def fig11(rows: list[Row]) -> str:
+    out = ["| channel | path | N | T no error (s) | T 0-5 m error (s) | T change | E_ff progress change |",
+           "|---|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, str, int, str], list[Row]] = defaultdict(list)
+    for r in rows:
+        gps = _p(r, "faults.gps", {"kind": "none"})["kind"]
+        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"), gps)].append(r)
+    for ch in CHANNELS:
+        for path in PATHS:
+            for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
+                a, b = cells[(ch, path, n, "none")], cells[(ch, path, n, "uniform")]
+                ta, tb = _est(a, "travel_time_s"), _est(b, "travel_time_s")
+                rel, ci = _ratio_ci(tb, ta)
+                ea, eb = _est(a, "travel_efficiency_progress"), _est(b, "travel_efficiency_progress")
+                erel, eci = _ratio_ci(eb, ea)
+                out.append(f"| {ch} | {path} | {n} | {ta.fmt(0)} | {tb.fmt(0)} | {100 * rel:+.1f} % ± "
+                           f"{100 * ci:.1f} | {100 * erel:+.2f} % ± {100 * eci:.2f} |")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("stores", type=Path, help="directory holding fig8/fig5/fig13b/fig11 .sqlite stores")
+    args = ap.parse_args(argv)
+    found = False
+    for name, table in (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11)):
+        path = args.stores / f"{name}.sqlite"
+        if not path.is_file():
+            print(f"({name}: no store at {path})", file=sys.stderr)
+            continue
+        found = True
+        print(f"### {name} ({path})\n")
+        print(table(results(path)))
+        print()
+    if not found:
+        print(f"fidelity: error: no store in {args.stores}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
