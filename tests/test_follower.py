@@ -30,11 +30,11 @@ def _table(owner, neighbour, position, hop, arrived=None) -> TableView:
 
 
 def _controller(n: int, strategy: str, hop: list[int], leader: int = 0, adaptive: bool = True,
-                **motion: Any) -> FollowerController:
+                leader_attraction: str = "all", **motion: Any) -> FollowerController:
     scenario = parse_scenario({
         "swarm": {"n_robots": n},
         "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
-        "leader": {"strategy": strategy, "leader_id": leader},
+        "leader": {"strategy": strategy, "leader_id": leader, "leader_attraction": leader_attraction},
         "motion": motion,
         "adaptive": {"enabled": adaptive},
     })
@@ -120,6 +120,20 @@ def test_egalitarian_follower_follows_any_neighbour():
     ctrl = _controller(2, "egalitarian", [0, 1], leader=0)
     out = _step(ctrl, believed, _table([1], [0], [[0.0, 290.0, 0.0]], [5]))
     assert out.velocity[1, 1] > 0.0
+
+
+@pytest.mark.parametrize("strategy", ["hierarchical", "egalitarian"])
+def test_leader_with_the_lower_attraction_set_is_not_pulled_back_by_a_follower(strategy: str):
+    # The leader at x = 0, a follower 290 m behind it (beyond Rd): under "all" the spring pulls the leader
+    # back toward it; under "lower" (eq. (7) for l = 0: nobody is lower) only guidance acts, whatever the
+    # followers' strategy.
+    believed = [[0.0, 0.0, 0.0], [-290.0, 0.0, 0.0]]
+    view = _table([0], [1], [[-290.0, 0.0, 0.0]], [1])
+    tethered = _step(_controller(2, strategy, [0, 1]), believed, view)
+    free = _step(_controller(2, strategy, [0, 1], leader_attraction="lower"), believed, view)
+    assert tethered.f_topology[0, 0] < 0.0
+    np.testing.assert_allclose(free.f_topology[0], 0.0)
+    assert free.velocity[0, 0] > tethered.velocity[0, 0]
 
 
 def test_followers_repel_from_every_neighbour_whatever_its_index():

@@ -87,10 +87,11 @@ class RoleController(LeaderlessController):
     def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: bool) -> FloatArray:
         if travelling and not self.egalitarian:
             self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
-            if not self.leader_attracted:
-                self.attracting &= ~self.is_leader[view.owner]
         else:
             self.attracting = np.ones(view.size, dtype=bool)
+        if travelling and not self.leader_attracted:
+            # The leader's rule is the same under both strategies (Fig. 9 compares the followers' rules).
+            self.attracting &= ~self.is_leader[view.owner]
         return f_a_edge * self.attracting[:, None]
 
 
