@@ -192,36 +192,51 @@ def _n_of(r: Row) -> int:
     return int(r["n_robots"])
 
 
+def _channel(r: Row) -> str:
+    return str(p(r, "radio.channel", "hello"))
+
+
+# Fig. 8's extra panels: what the swarm did along P, beside the paper's distance-based metrics.
+PROGRESS = (("travel_efficiency_progress", "E_ff on progress along P"),
+            ("travel_distance_to_t_m", "distance travelled + left to T (m)"))
+
+
 def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
+    """Fig. 8 per path, one line style per channel (ideal information solid, the 1 Hz channel dashed)."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
+    fig, axes = plt.subplots(1, 6, figsize=(24, 3.8))
     ns = sorted({_n_of(r) for r in rows})
+    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
     table: list[list[Any]] = []
-    for path in PATHS:
-        sel = [r for r in rows if p(r, "path.kind") == path]
-        ests = {m: group(sel, _n_of, m) for m, _ in (*MOTION, ("topology_stability", ""))}
-        for ax, (m, label) in zip(axes, MOTION, strict=True):
-            _series(ax, ests[m], ns, path)
-            ax.set_xlabel("N")
-            ax.set_title(label)
-        nan = Estimate(math.nan, math.nan, 0)
-        for n in ns:
-            at_n = [r for r in sel if _n_of(r) == n]
-            table.append([path, n, ests["travel_time_s"].get(n, nan).n,
-                          *(ests[m].get(n, nan) for m, _ in MOTION),
-                          ests["topology_stability"].get(n, nan),
-                          max((int(r["member_loss"]) for r in at_n), default="—"),
-                          sum(1 for r in at_n if r["arrived_fraction"] == 1.0),
-                          _worst(at_n, n, "connected_fraction", min),
-                          sum(1 for r in at_n if not r["init_biconnected"])])
+    for channel in channels:
+        for path in PATHS:
+            sel = [r for r in rows if p(r, "path.kind") == path and _channel(r) == channel]
+            ests = {m: group(sel, _n_of, m) for m, _ in (*MOTION, *PROGRESS, ("topology_stability", ""))}
+            for ax, (m, label) in zip(axes, (*MOTION, *PROGRESS), strict=True):
+                _series(ax, ests[m], ns, f"{path} ({channel})", color=PATH_COLOURS[path],
+                        ls="-" if channel == "ideal" else "--")
+                ax.set_xlabel("N")
+                ax.set_title(label)
+            nan = Estimate(math.nan, math.nan, 0)
+            for n in ns:
+                at_n = [r for r in sel if _n_of(r) == n]
+                table.append([channel, path, n, ests["travel_time_s"].get(n, nan).n,
+                              *(ests[m].get(n, nan) for m, _ in (*MOTION, *PROGRESS)),
+                              ests["topology_stability"].get(n, nan),
+                              max((int(r["member_loss"]) for r in at_n), default="—"),
+                              sum(1 for r in at_n if r["arrived_fraction"] == 1.0),
+                              _worst(at_n, n, "connected_fraction", min),
+                              sum(1 for r in at_n if not r["init_biconnected"])])
     axes[2].axhline(0.9, color="0.5", ls=":", lw=1)
     axes[3].axhline(0.99, color="0.5", ls=":", lw=1)
-    axes[0].legend()
-    fig.suptitle("Fig. 8: collective motion without a leader (95 % CI over seeds; dotted: the paper's "
-                 "bounds 0.90 and 0.99)")
-    summary.table("Fig. 8 (leaderless)", ["path", "N", "seeds", "T (s)", "L (m)", "E_ff", "L_var", "S_ta",
-                                          "member loss (max)", "runs all arrived", "connected (min)",
-                                          "init not biconnected"], table)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Fig. 8: collective motion without a leader (95 % CI over seeds; solid: ideal information, "
+                 "dashed: 1 Hz HELLOs; dotted: the paper's bounds 0.90 and 0.99)")
+    axes[4].axhline(0.9, color="0.5", ls=":", lw=1)
+    summary.table("Fig. 8 (leaderless)", ["channel", "path", "N", "seeds", "T (s)", "L (m)", "E_ff", "L_var",
+                                          "E_ff progress", "L + left (m)", "S_ta", "member loss (max)",
+                                          "runs all arrived", "connected (min)", "init not biconnected"],
+                  table)
     return _save(fig, out, "fig8.png")
 
 
