@@ -301,27 +301,31 @@ def fig10b(rows: list[Row], out: Path, summary: Summary) -> Path:
     ns = sorted({_n_of(r) for r in rows})
     ds = sorted({float(p(r, "obstacles.detection_range_m")) for r in rows})
     table: list[list[Any]] = []
-    for d in ds:
+    for k, d in enumerate(ds):
         sel = [r for r in rows if float(p(r, "obstacles.detection_range_m")) == d]
         eoa = group(sel, _n_of, "obstacle_efficiency")
+        swarm = group(sel, _n_of, "obstacle_efficiency_swarm")
         inside = group(sel, _n_of, "robots_inside_obstacle")
-        _series(axes[0], eoa, ns, f"D = {d:.0f} m")
+        _series(axes[0], eoa, ns, f"D = {d:.0f} m, walker", color=f"C{k}")
+        _series(axes[0], swarm, ns, f"D = {d:.0f} m, whole swarm", ls="--", marker="s", color=f"C{k}")
         _series(axes[1], group(sel, _n_of, "member_loss"), ns, f"D = {d:.0f} m")
         for n in ns:
             nsel = [r for r in sel if _n_of(r) == n]
             table.append([f"{d:.0f}", n, eoa.get(n, Estimate(math.nan, math.nan, 0)),
+                          swarm.get(n, Estimate(math.nan, math.nan, 0)),
                           sum(1 for r in nsel if not _isnan(r["obstacle_efficiency"])), len(nsel),
                           inside.get(n, Estimate(math.nan, math.nan, 0)),
                           max((int(r["member_loss"]) for r in nsel), default="—"),
                           mean_ci(r["travel_efficiency"] for r in nsel)])
     axes[0].axhline(0.85, color="0.5", ls=":", lw=1)
-    axes[0].set_title("obstacle-avoidance efficiency E_oa (eq. 11)")
+    axes[0].set_title("E_oa (eq. 11): walker's U -> V (solid), whole-swarm window (dashed)")
     axes[1].set_title("member loss at the end")
     for ax in axes:
         ax.set_xlabel("N")
         ax.legend()
     fig.suptitle("Fig. 10(b): obstacle avoidance, 600 m obstacle, leaderless (dotted: the paper's 0.85)")
-    summary.table("Fig. 10(b) (E_oa; Rd = 260 m)", ["D (m)", "N", "E_oa", "runs with E_oa", "runs",
+    summary.table("Fig. 10(b) (E_oa; Rd = 260 m)", ["D (m)", "N", "E_oa walker", "E_oa swarm",
+                                                   "runs with E_oa", "runs",
                                                    "robots inside obstacle", "member loss (max)", "E_ff"],
                   table)
     return _save(fig, out, "fig10b.png")
@@ -368,7 +372,10 @@ def _adaptive(r: Row) -> bool:
 
 
 def _obstacle13(r: Row) -> bool:
-    return bool(p(r, "obstacles.shapes", None))
+    """A run with an obstacle: its clearance metric is defined (the point's parameters may not say so when
+    the obstacle comes from the base scenario, as in sweep_fig13a.toml)."""
+    clearance = r.get("obstacle_clearance_min_m")
+    return clearance is not None and not math.isnan(clearance)
 
 
 def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
@@ -387,6 +394,8 @@ def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
         rel = 100.0 * (a.mean - f.mean) / f.mean if a.n and f.n else math.nan
         o_sel = [r for r in obs if _n_of(r) == n]
         table_a.append([n, a, f, f"{rel:+.1f} %",
+                        mean_ci(r.get("topology_stability_bypass") for r in o_sel if _adaptive(r)),
+                        mean_ci(r.get("topology_stability_bypass") for r in o_sel if not _adaptive(r)),
                         mean_ci(r["obstacle_efficiency"] for r in o_sel if _adaptive(r)),
                         mean_ci(r["obstacle_efficiency"] for r in o_sel if not _adaptive(r)),
                         max((int(r["member_loss"]) for r in o_sel), default="—")])
@@ -415,8 +424,9 @@ def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
     fig.suptitle("Fig. 13: self-adaptive vs fixed ratios (alpha_A/alpha_R = beta_G/beta_T = 1), "
                  "leaderless, 95 % CI")
     summary.table("Fig. 13(a) (stability with the obstacle)", ["N", "S_ta adaptive", "S_ta fixed",
-                                                               "change", "E_oa adaptive", "E_oa fixed",
-                                                               "member loss (max)"], table_a)
+                                                               "change", "S_ta bypass adaptive",
+                                                               "S_ta bypass fixed", "E_oa adaptive",
+                                                               "E_oa fixed", "member loss (max)"], table_a)
     summary.table("Fig. 13(b) (travel time without obstacle; saved = (fixed - adaptive) / fixed)",
                   ["path", "N", "T adaptive (s)", "T fixed (s)", "saved (%)"], table_b)
     return _save(fig, out, "fig13.png")
@@ -519,6 +529,10 @@ def draw_all(store_dir: Path, out: Path, *, fig12_rerun: bool = True) -> tuple[l
     written: list[Path] = []
     skipped: list[str] = []
     summary = Summary()
+    if not rows.get("fig13") and (rows.get("fig13a") or rows.get("fig13b")):
+        # The fidelity runs split Fig. 13 into (a) and (b) stores; the figure shows ideal information.
+        rows["fig13"] = [r for r in (rows.get("fig13a") or []) + (rows.get("fig13b") or [])
+                         if _channel(r) == "ideal"]
     paper = (("fig8", fig8), ("fig9", fig9), ("fig10b", fig10b), ("fig11", fig11), ("fig13", fig13))
     for name, fn in paper:
         if rows.get(name):
@@ -537,12 +551,15 @@ def draw_all(store_dir: Path, out: Path, *, fig12_rerun: bool = True) -> tuple[l
         h = fig12_failure.healing_numbers(log)
         summary.table("Fig. 12 (seed 1, robot 14 fails at 200 s)", list(h),
                       [[f"{v:.2f}" for v in h.values()]])
-        by = group(rows["fig12"], lambda r: bool(p(r, "faults.failures")), "connected_fraction")
-        ml = group(rows["fig12"], lambda r: bool(p(r, "faults.failures")), "member_loss")
-        tt = group(rows["fig12"], lambda r: bool(p(r, "faults.failures")), "travel_time_s")
-        summary.table("Fig. 12 (all seeds)", ["failure", "seeds", "connected fraction", "member loss",
-                                               "travel time (s)"],
-                      [[k, by[k].n, by[k], ml[k], tt[k]] for k in sorted(by)])
+        def key(r: Row) -> tuple[str, bool]:
+            return _channel(r), bool(p(r, "faults.failures"))
+
+        by = group(rows["fig12"], key, "connected_fraction")
+        ml = group(rows["fig12"], key, "member_loss")
+        tt = group(rows["fig12"], key, "travel_time_s")
+        summary.table("Fig. 12 (all seeds)", ["channel", "failure", "seeds", "connected fraction",
+                                               "member loss", "travel time (s)"],
+                      [[*k, by[k].n, by[k], ml[k], tt[k]] for k in sorted(by)])
     elif not rows.get("fig12"):
         skipped.append("fig12: no fig12.sqlite with finished runs")
     loss_studies = [(label, rows[key], _loss_p) for label, key in
