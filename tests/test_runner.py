@@ -36,6 +36,15 @@ def test_submission_is_seed_major_so_a_partial_sweep_covers_every_point() -> Non
         (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2)]
 
 
+def test_a_resumed_sweep_fills_every_points_earliest_missing_seeds_first() -> None:
+    # Point 0 has seeds 1-2 finished (e.g. copied by --reuse), point 1 none: point 1's seed 1 must come
+    # before anyone's seed 3, so a sweep stopped early leaves both points on the same seeds.
+    specs = expand(make_sweep(grid={"swarm.n_robots": [3, 4]}, seeds=4))
+    done = {s.key for s in specs if s.point_index == 0 and s.seed <= 2}
+    assert [(s.seed, s.point_index) for s in submission_order(specs, done)] == [
+        (1, 1), (2, 1), (3, 0), (3, 1), (4, 0), (4, 1)]
+
+
 # --------------------------------------------------------------------------------------------- run_one
 def test_run_one_returns_every_metric_wall_time_events_and_version() -> None:
     spec = expand(make_sweep(seeds=[5]))[0]

@@ -21,7 +21,7 @@ import os
 import signal
 import time
 import traceback as tb_mod
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -92,11 +92,13 @@ class SweepReport:
         return self.total - self.skipped - self.finished - self.failed - self.died
 
 
-def submission_order(specs: Sequence[RunSpec]) -> list[RunSpec]:
-    """Seed-major order (every point's first seed, then every point's second...): a sweep stopped early
-    has every point covered by its first seeds rather than the first points by all of theirs."""
+def submission_order(specs: Sequence[RunSpec], done: Collection[str] = ()) -> list[RunSpec]:
+    """The specs whose key is not in ``done``, seed-major (every point's first seed, then every point's
+    second...): a sweep stopped early has every point covered by its first seeds rather than the first
+    points by all of theirs. Seeds rank by their place in the whole sweep, not among the runs left, so a
+    resumed sweep fills each point's earliest missing seeds first and its points stay on the same seeds."""
     rank = {s: i for i, s in enumerate(dict.fromkeys(sp.seed for sp in specs))}
-    return sorted(specs, key=lambda sp: (rank[sp.seed], sp.point_index))
+    return sorted((sp for sp in specs if sp.key not in done), key=lambda sp: (rank[sp.seed], sp.point_index))
 
 
 @contextlib.contextmanager
@@ -176,7 +178,7 @@ def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = N
     t0 = time.perf_counter()
     report = SweepReport(total=len(specs))
     done = store.finished_keys()
-    todo = submission_order([s for s in specs if s.key not in done])
+    todo = submission_order(specs, done)
     report.skipped = report.total - len(todo)
     if not todo:
         return report
