@@ -1,8 +1,10 @@
-"""The paper-fidelity tables: Figs. 4, 5, 8 and 13(b) under ideal information and over the 1 Hz channel.
+"""The paper-fidelity tables: Figs. 4, 5, 8, 9, 10(b), 11 and 13 under ideal information and over the 1 Hz
+channel.
 
-Reads the stores of ``sweep_fig8.toml``, ``sweep_fig5.toml``, ``sweep_fig13b.toml`` and ``sweep_fig11.toml``
-(each optional) from a directory and prints the Markdown tables ``docs/reproduction.md`` quotes, each
-cell a mean with its t-based 95 % CI over the seeds (``figures.mean_ci``)::
+Reads the stores of ``sweep_fig8.toml``, ``sweep_fig5.toml``, ``sweep_fig13b.toml``, ``sweep_fig11.toml``,
+``sweep_fig9.toml``, ``sweep_fig10b.toml`` and ``sweep_fig13a.toml`` (each optional) from a directory
+and prints the Markdown tables ``docs/reproduction.md`` quotes, each cell a mean with its t-based 95 % CI
+over the seeds (``figures.mean_ci``)::
 
     python analysis/fidelity.py out/figs > /tmp/fidelity.md
 
@@ -138,12 +140,83 @@ def fig11(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
+def fig9(rows: list[Row]) -> str:
+    out = ["| channel | path | N | runs h / e | all arrived h / e | leader front ≤ 300 s (h) "
+           "| T hier (s) | T egal (s) | T saved (s) | L saved (m) | E_ff hier | E_ff egal | E_ff gain "
+           "| member loss h / e |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, str, int, str], list[Row]] = defaultdict(list)
+    for r in rows:
+        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"),
+               _p(r, "leader.strategy"))].append(r)
+    for ch in CHANNELS:
+        for path in PATHS:
+            for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
+                h, e = cells[(ch, path, n, "hierarchical")], cells[(ch, path, n, "egalitarian")]
+                # motion metrics over the runs in which every robot arrived (undefined otherwise)
+                hd = [r for r in h if r["arrived_fraction"] == 1.0]
+                ed = [r for r in e if r["arrived_fraction"] == 1.0]
+                th, te = _est(hd, "travel_time_s"), _est(ed, "travel_time_s")
+                lh, le = _est(hd, "travel_distance_m"), _est(ed, "travel_distance_m")
+                fh, fe = _est(hd, "travel_efficiency"), _est(ed, "travel_efficiency")
+                front = sum(1 for r in h if (f := r.get("leader_front_s")) is not None
+                            and not math.isnan(f) and f <= 300.0)
+                gain = f"{100 * (fh.mean / fe.mean - 1):+.0f} %" if fh.n and fe.n else "—"
+                out.append(f"| {ch} | {path} | {n} | {len(h)} / {len(e)} | {len(hd)} / {len(ed)} "
+                           f"| {front}/{len(h)} | {th.fmt(0)} | {te.fmt(0)} | {diff_ci(te, th).fmt(0)} "
+                           f"| {diff_ci(le, lh).fmt(0)} | {fh.fmt(3)} | {fe.fmt(3)} | {gain} "
+                           f"| {max((r['member_loss'] for r in h), default=0)} / "
+                           f"{max((r['member_loss'] for r in e), default=0)} |")
+    return "\n".join(out)
+
+
+def fig10b(rows: list[Row]) -> str:
+    out = ["| channel | D (m) | N | runs | E_oa walker | E_oa whole swarm | runs with E_oa | inside (max) "
+           "| member loss (max) | all arrived |", "|---|---|---|---|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, float, int], list[Row]] = defaultdict(list)
+    for r in rows:
+        cells[(_p(r, "radio.channel", "hello"), float(_p(r, "obstacles.detection_range_m")),
+               _p(r, "swarm.n_robots"))].append(r)
+    for ch, d, n in sorted(cells, key=lambda k: (CHANNELS.index(k[0]), k[1], k[2])):
+        c = cells[(ch, d, n)]
+        with_eoa = _count(c, lambda r: r.get("obstacle_efficiency") is not None
+                          and not math.isnan(r["obstacle_efficiency"]))
+        out.append(f"| {ch} | {d:.0f} | {n} | {len(c)} | {_est(c, 'obstacle_efficiency').fmt(3)} "
+                   f"| {_est(c, 'obstacle_efficiency_swarm').fmt(3)} | {with_eoa} "
+                   f"| {max((r['robots_inside_obstacle'] for r in c), default=0)} "
+                   f"| {max((r['member_loss'] for r in c), default=0)} "
+                   f"| {_count(c, lambda r: r['arrived_fraction'] == 1.0)}/{len(c)} |")
+    return "\n".join(out)
+
+
+def fig13a(rows: list[Row]) -> str:
+    out = ["| channel | N | runs a / f | S_ta adaptive | S_ta fixed | S_ta bypass adaptive "
+           "| S_ta bypass fixed | E_oa walker adaptive | E_oa walker fixed | member loss (max) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    cells: dict[tuple[str, int, bool], list[Row]] = defaultdict(list)
+    for r in rows:
+        cells[(_p(r, "radio.channel", "hello"), _p(r, "swarm.n_robots"),
+               bool(_p(r, "adaptive.enabled", True)))].append(r)
+    for ch in CHANNELS:
+        for n in sorted({k[1] for k in cells if k[0] == ch}):
+            a, f = cells[(ch, n, True)], cells[(ch, n, False)]
+            out.append(f"| {ch} | {n} | {len(a)} / {len(f)} | {_est(a, 'topology_stability').fmt(4)} "
+                       f"| {_est(f, 'topology_stability').fmt(4)} "
+                       f"| {_est(a, 'topology_stability_bypass').fmt(4)} "
+                       f"| {_est(f, 'topology_stability_bypass').fmt(4)} "
+                       f"| {_est(a, 'obstacle_efficiency').fmt(3)} | {_est(f, 'obstacle_efficiency').fmt(3)} "
+                       f"| {max((r['member_loss'] for r in a + f), default=0)} |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("stores", type=Path, help="directory holding fig8/fig5/fig13b/fig11 .sqlite stores")
+    ap.add_argument("stores", type=Path, help="directory holding the figN .sqlite stores")
     args = ap.parse_args(argv)
     found = False
-    for name, table in (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11)):
+    tables = (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11), ("fig9", fig9),
+              ("fig10b", fig10b), ("fig13a", fig13a))
+    for name, table in tables:
         path = args.stores / f"{name}.sqlite"
         if not path.is_file():
             print(f"({name}: no store at {path})", file=sys.stderr)

@@ -240,49 +240,57 @@ def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
     return _save(fig, out, "fig8.png")
 
 
+STRATEGIES = ("hierarchical", "egalitarian")
+
+
 def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
-         network: str = "perfect network") -> Path:
+         network: str = "no loss") -> Path:
+    """Fig. 9 per path, one colour per strategy, one line style per channel (ideal solid, 1 Hz dashed)."""
     plt = _plt()
     fig, axes = plt.subplots(3, 4, figsize=(16, 10))
     table: list[list[Any]] = []
-    for i, path in enumerate(PATHS):
-        sel = [r for r in rows if p(r, "path.kind") == path]
-        ns = sorted({_n_of(r) for r in sel})
-        per: dict[str, dict[str, dict[Any, Estimate]]] = {}
-        of: dict[str, list[Row]] = {}
-        for strategy in ("hierarchical", "egalitarian"):
-            s_rows = of[strategy] = [r for r in sel if p(r, "leader.strategy") == strategy]
-            # Motion metrics over the runs in which every robot arrived: a swarm that never reached T
-            # has no travel time, and its E_ff = length / L is meaningless (a jammed run that moved 1 km
-            # in 40 000 s has E_ff = 10). The "all arrived" column counts the rest.
-            done = [r for r in s_rows if r["arrived_fraction"] == 1.0]
-            per[strategy] = {m: group(done, _n_of, m) for m, _ in MOTION}
-            per[strategy]["arrived"] = group(s_rows, _n_of, lambda r: float(r["arrived_fraction"] == 1.0))
-            for ax, (m, label) in zip(axes[i], MOTION, strict=True):
-                _series(ax, per[strategy][m], ns, strategy)
-                ax.set_title(f"{path}: {label}")
-                ax.set_xlabel("N")
-        axes[i][0].legend()
-        nan = Estimate(math.nan, math.nan, 0)
-        for n in ns:
-            h, e = per["hierarchical"], per["egalitarian"]
-            table.append([path, n, f"{h['arrived'].get(n, nan).fmt(2)} / {e['arrived'].get(n, nan).fmt(2)}",
-                          h["travel_time_s"].get(n, nan), e["travel_time_s"].get(n, nan),
-                          diff_ci(e["travel_time_s"].get(n, nan), h["travel_time_s"].get(n, nan)),
-                          h["travel_distance_m"].get(n, nan), e["travel_distance_m"].get(n, nan),
-                          diff_ci(e["travel_distance_m"].get(n, nan), h["travel_distance_m"].get(n, nan)),
-                          h["travel_efficiency"].get(n, nan), e["travel_efficiency"].get(n, nan),
-                          h["travel_variance_index"].get(n, nan), e["travel_variance_index"].get(n, nan),
-                          *(" / ".join(_worst(of[st], n, key, pick) for st in ("hierarchical", "egalitarian"))
-                            for key, pick in (("member_loss", max), ("connected_fraction", min))),
-                          _worst(of["hierarchical"], n, "hop_correct_fraction", min)])
+    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    for channel in channels:
+        for i, path in enumerate(PATHS):
+            sel = [r for r in rows if p(r, "path.kind") == path and _channel(r) == channel]
+            ns = sorted({_n_of(r) for r in sel})
+            per: dict[str, dict[str, dict[Any, Estimate]]] = {}
+            of: dict[str, list[Row]] = {}
+            for k, strategy in enumerate(("hierarchical", "egalitarian")):
+                s_rows = of[strategy] = [r for r in sel if p(r, "leader.strategy") == strategy]
+                # Motion metrics over the runs in which every robot arrived: a swarm that never reached T
+                # has no travel time, and its E_ff = length / L is meaningless (a jammed run that moved 1 km
+                # in 40 000 s has E_ff = 10). The "all arrived" column counts the rest.
+                done = [r for r in s_rows if r["arrived_fraction"] == 1.0]
+                per[strategy] = {m: group(done, _n_of, m) for m, _ in MOTION}
+                per[strategy]["arrived"] = group(s_rows, _n_of, lambda r: float(r["arrived_fraction"] == 1.0))
+                for ax, (m, label) in zip(axes[i], MOTION, strict=True):
+                    _series(ax, per[strategy][m], ns, f"{strategy} ({channel})", color=f"C{k}",
+                            ls="-" if channel == "ideal" else "--")
+                    ax.set_title(f"{path}: {label}")
+                    ax.set_xlabel("N")
+            axes[i][0].legend(fontsize=7)
+            nan = Estimate(math.nan, math.nan, 0)
+            for n in ns:
+                h, e = per["hierarchical"], per["egalitarian"]
+                table.append([channel, path, n,
+                              f"{h['arrived'].get(n, nan).fmt(2)} / {e['arrived'].get(n, nan).fmt(2)}",
+                              h["travel_time_s"].get(n, nan), e["travel_time_s"].get(n, nan),
+                              diff_ci(e["travel_time_s"].get(n, nan), h["travel_time_s"].get(n, nan)),
+                              h["travel_distance_m"].get(n, nan), e["travel_distance_m"].get(n, nan),
+                              diff_ci(e["travel_distance_m"].get(n, nan), h["travel_distance_m"].get(n, nan)),
+                              h["travel_efficiency"].get(n, nan), e["travel_efficiency"].get(n, nan),
+                              h["travel_variance_index"].get(n, nan), e["travel_variance_index"].get(n, nan),
+                              *(" / ".join(_worst(of[st], n, key, pick) for st in STRATEGIES)
+                                for key, pick in (("member_loss", max), ("connected_fraction", min))),
+                              _worst(of["hierarchical"], n, "hop_correct_fraction", min)])
     fig.suptitle(f"Fig. 9: collective motion with a leader, hierarchical vs egalitarian, {network} "
-                 "(95 % CI over seeds)")
+                 "(95 % CI over seeds; solid: ideal information, dashed: 1 Hz HELLOs)")
     summary.table(f"Fig. 9, {network} (with a leader; saved = egalitarian - hierarchical; T, L, E_ff "
                   "and L_var over the runs in which every robot arrived)",
-                  ["path", "N", "all arrived h / e", "T hier", "T egal", "T saved", "L hier", "L egal",
-                   "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal", "member loss (max) h / e",
-                   "connected (min) h / e", "hop ok hier (min)"], table)
+                  ["channel", "path", "N", "all arrived h / e", "T hier", "T egal", "T saved", "L hier",
+                   "L egal", "L saved", "E_ff hier", "E_ff egal", "L_var hier", "L_var egal",
+                   "member loss (max) h / e", "connected (min) h / e", "hop ok hier (min)"], table)
     return _save(fig, out, f"{name}.png")
 
 
@@ -296,35 +304,41 @@ def _worst(rows: list[Row], n: int, key: str, pick: Callable[..., Any]) -> str:
 
 
 def fig10b(rows: list[Row], out: Path, summary: Summary) -> Path:
+    """E_oa against N per D, both readings; ideal information in the left panel, the 1 Hz channel in the
+    middle one (when the store has it)."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    fig, axes = plt.subplots(1, len(channels) + 1, figsize=(5.5 * (len(channels) + 1), 4), squeeze=False)
     ns = sorted({_n_of(r) for r in rows})
     ds = sorted({float(p(r, "obstacles.detection_range_m")) for r in rows})
     table: list[list[Any]] = []
-    for k, d in enumerate(ds):
-        sel = [r for r in rows if float(p(r, "obstacles.detection_range_m")) == d]
-        eoa = group(sel, _n_of, "obstacle_efficiency")
-        swarm = group(sel, _n_of, "obstacle_efficiency_swarm")
-        inside = group(sel, _n_of, "robots_inside_obstacle")
-        _series(axes[0], eoa, ns, f"D = {d:.0f} m, walker", color=f"C{k}")
-        _series(axes[0], swarm, ns, f"D = {d:.0f} m, whole swarm", ls="--", marker="s", color=f"C{k}")
-        _series(axes[1], group(sel, _n_of, "member_loss"), ns, f"D = {d:.0f} m")
-        for n in ns:
-            nsel = [r for r in sel if _n_of(r) == n]
-            table.append([f"{d:.0f}", n, eoa.get(n, Estimate(math.nan, math.nan, 0)),
-                          swarm.get(n, Estimate(math.nan, math.nan, 0)),
-                          sum(1 for r in nsel if not _isnan(r["obstacle_efficiency"])), len(nsel),
-                          inside.get(n, Estimate(math.nan, math.nan, 0)),
-                          max((int(r["member_loss"]) for r in nsel), default="—"),
-                          mean_ci(r["travel_efficiency"] for r in nsel)])
-    axes[0].axhline(0.85, color="0.5", ls=":", lw=1)
-    axes[0].set_title("E_oa (eq. 11): walker's U -> V (solid), whole-swarm window (dashed)")
-    axes[1].set_title("member loss at the end")
-    for ax in axes:
+    nan = Estimate(math.nan, math.nan, 0)
+    for c, channel in enumerate(channels):
+        ax = axes[0][c]
+        for k, d in enumerate(ds):
+            sel = [r for r in rows
+                   if float(p(r, "obstacles.detection_range_m")) == d and _channel(r) == channel]
+            eoa = group(sel, _n_of, "obstacle_efficiency")
+            swarm = group(sel, _n_of, "obstacle_efficiency_swarm")
+            inside = group(sel, _n_of, "robots_inside_obstacle")
+            _series(ax, eoa, ns, f"D = {d:.0f} m, walker", color=f"C{k}")
+            _series(ax, swarm, ns, f"D = {d:.0f} m, whole swarm", ls="--", marker="s", color=f"C{k}")
+            _series(axes[0][-1], group(sel, _n_of, "member_loss"), ns, f"D = {d:.0f} m ({channel})",
+                    color=f"C{k}", ls="-" if channel == "ideal" else "--")
+            for n in ns:
+                nsel = [r for r in sel if _n_of(r) == n]
+                table.append([channel, f"{d:.0f}", n, eoa.get(n, nan), swarm.get(n, nan),
+                              sum(1 for r in nsel if not _isnan(r["obstacle_efficiency"])), len(nsel),
+                              inside.get(n, nan), max((int(r["member_loss"]) for r in nsel), default="—"),
+                              mean_ci(r["travel_efficiency"] for r in nsel)])
+        ax.axhline(0.85, color="0.5", ls=":", lw=1)
+        ax.set_title(f"E_oa (eq. 11), {channel}: walker (solid), whole swarm (dashed)", fontsize=9)
+    axes[0][-1].set_title("member loss at the end")
+    for ax in axes[0]:
         ax.set_xlabel("N")
-        ax.legend()
+        ax.legend(fontsize=7)
     fig.suptitle("Fig. 10(b): obstacle avoidance, 600 m obstacle, leaderless (dotted: the paper's 0.85)")
-    summary.table("Fig. 10(b) (E_oa; Rd = 260 m)", ["D (m)", "N", "E_oa walker", "E_oa swarm",
+    summary.table("Fig. 10(b) (E_oa; Rd = 260 m)", ["channel", "D (m)", "N", "E_oa walker", "E_oa swarm",
                                                    "runs with E_oa", "runs",
                                                    "robots inside obstacle", "member loss (max)", "E_ff"],
                   table)
@@ -341,29 +355,33 @@ def fig11(rows: list[Row], out: Path, summary: Summary) -> Path:
     fig, axes = plt.subplots(3, 4, figsize=(16, 10))
     table: list[list[Any]] = []
     nan = Estimate(math.nan, math.nan, 0)
-    for i, path in enumerate(PATHS):
-        sel = [r for r in rows if p(r, "path.kind") == path]
-        ns = sorted({_n_of(r) for r in sel})
-        per: dict[str, dict[str, dict[Any, Estimate]]] = {}
-        for g in ("no GPS error", "GPS error 0-5 m"):
-            g_rows = [r for r in sel if _gps(r) == g]
-            per[g] = {m: group(g_rows, _n_of, m) for m, _ in MOTION}
-            for ax, (m, label) in zip(axes[i], MOTION, strict=True):
-                _series(ax, per[g][m], ns, g)
-                ax.set_title(f"{path}: {label}")
-                ax.set_xlabel("N")
-        axes[i][0].legend()
-        for n in ns:
-            row: list[Any] = [path, n]
-            for m, _ in MOTION:
-                a, b = per["no GPS error"][m].get(n, nan), per["GPS error 0-5 m"][m].get(n, nan)
-                rel = 100.0 * (b.mean - a.mean) / a.mean if a.n and b.n else math.nan
-                row += [a, b, f"{rel:+.2f} %"]
-            table.append(row)
-    fig.suptitle("Fig. 11: resistance to GPS error (uniform 0-5 m each control step), leaderless, 95 % CI")
+    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    for channel in channels:
+        for i, path in enumerate(PATHS):
+            sel = [r for r in rows if p(r, "path.kind") == path and _channel(r) == channel]
+            ns = sorted({_n_of(r) for r in sel})
+            per: dict[str, dict[str, dict[Any, Estimate]]] = {}
+            for k, g in enumerate(("no GPS error", "GPS error 0-5 m")):
+                g_rows = [r for r in sel if _gps(r) == g]
+                per[g] = {m: group(g_rows, _n_of, m) for m, _ in MOTION}
+                for ax, (m, label) in zip(axes[i], MOTION, strict=True):
+                    _series(ax, per[g][m], ns, f"{g} ({channel})", color=f"C{k}",
+                            ls="-" if channel == "ideal" else "--")
+                    ax.set_title(f"{path}: {label}")
+                    ax.set_xlabel("N")
+            axes[i][0].legend(fontsize=7)
+            for n in ns:
+                row: list[Any] = [channel, path, n]
+                for m, _ in MOTION:
+                    a, b = per["no GPS error"][m].get(n, nan), per["GPS error 0-5 m"][m].get(n, nan)
+                    rel = 100.0 * (b.mean - a.mean) / a.mean if a.n and b.n else math.nan
+                    row += [a, b, f"{rel:+.2f} %"]
+                table.append(row)
+    fig.suptitle("Fig. 11: resistance to GPS error (uniform 0-5 m each control step), leaderless, 95 % CI "
+                 "(solid: ideal information, dashed: 1 Hz HELLOs)")
     summary.table("Fig. 11 (GPS error; change = with - without, relative)",
-                  ["path", "N", "T no err", "T err", "ΔT", "L no err", "L err", "ΔL", "E_ff no err",
-                   "E_ff err", "ΔE_ff", "L_var no err", "L_var err", "ΔL_var"], table)
+                  ["channel", "path", "N", "T no err", "T err", "ΔT", "L no err", "L err", "ΔL",
+                   "E_ff no err", "E_ff err", "ΔE_ff", "L_var no err", "L_var err", "ΔL_var"], table)
     return _save(fig, out, "fig11.png")
 
 
@@ -379,56 +397,65 @@ def _obstacle13(r: Row) -> bool:
 
 
 def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
+    """(a) S_ta with the obstacle, (b) time saved without it; per channel (ideal solid, 1 Hz dashed)."""
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))
     nan = Estimate(math.nan, math.nan, 0)
-    obs = [r for r in rows if _obstacle13(r)]
     ns = sorted({_n_of(r) for r in rows})
-    st = {a: group([r for r in obs if _adaptive(r) == a], _n_of, "topology_stability") for a in (True, False)}
-    _series(axes[0], st[True], ns, "self-adaptive")
-    _series(axes[0], st[False], ns, "fixed ratios = 1")
-    axes[0].set_title("(a) topology stability S_ta, 600 m obstacle, line")
-    table_a = []
-    for n in ns:
-        a, f = st[True].get(n, nan), st[False].get(n, nan)
-        rel = 100.0 * (a.mean - f.mean) / f.mean if a.n and f.n else math.nan
-        o_sel = [r for r in obs if _n_of(r) == n]
-        table_a.append([n, a, f, f"{rel:+.1f} %",
-                        mean_ci(r.get("topology_stability_bypass") for r in o_sel if _adaptive(r)),
-                        mean_ci(r.get("topology_stability_bypass") for r in o_sel if not _adaptive(r)),
-                        mean_ci(r["obstacle_efficiency"] for r in o_sel if _adaptive(r)),
-                        mean_ci(r["obstacle_efficiency"] for r in o_sel if not _adaptive(r)),
-                        max((int(r["member_loss"]) for r in o_sel), default="—")])
-    table_b = []
-    free = [r for r in rows if not _obstacle13(r)]
-    for path in PATHS:
-        sel = [r for r in free if p(r, "path.kind") == path]
-        tt = {a: group([r for r in sel if _adaptive(r) == a], _n_of, "travel_time_s") for a in (True, False)}
-        saved = {}
+    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    table_a: list[list[Any]] = []
+    table_b: list[list[Any]] = []
+    for channel in channels:
+        ls = "-" if channel == "ideal" else "--"
+        obs = [r for r in rows if _obstacle13(r) and _channel(r) == channel]
+        st = {a: group([r for r in obs if _adaptive(r) == a], _n_of, "topology_stability")
+              for a in (True, False)}
+        _series(axes[0], st[True], ns, f"self-adaptive ({channel})", color="C0", ls=ls)
+        _series(axes[0], st[False], ns, f"fixed ratios = 1 ({channel})", color="C1", ls=ls)
         for n in ns:
-            a, f = tt[True].get(n, nan), tt[False].get(n, nan)
-            if a.n and f.n:
-                d = diff_ci(f, a)
-                saved[n] = Estimate(100.0 * d.mean / f.mean, 100.0 * d.ci / f.mean, d.n)
-                table_b.append([path, n, a, f, saved[n]])
-        colour = PATH_COLOURS[path]
-        _series(axes[1], saved, ns, path, color=colour)
-        _series(axes[2], tt[True], ns, f"{path}, adaptive", color=colour)
-        _series(axes[2], tt[False], ns, f"{path}, fixed", ls="--", marker="s", color=colour)
+            a, f = st[True].get(n, nan), st[False].get(n, nan)
+            if not (a.n or f.n):
+                continue
+            rel = 100.0 * (a.mean - f.mean) / f.mean if a.n and f.n else math.nan
+            o_sel = [r for r in obs if _n_of(r) == n]
+            table_a.append([channel, n, a, f, f"{rel:+.1f} %",
+                            mean_ci(r.get("topology_stability_bypass") for r in o_sel if _adaptive(r)),
+                            mean_ci(r.get("topology_stability_bypass") for r in o_sel if not _adaptive(r)),
+                            mean_ci(r["obstacle_efficiency"] for r in o_sel if _adaptive(r)),
+                            mean_ci(r["obstacle_efficiency"] for r in o_sel if not _adaptive(r)),
+                            max((int(r["member_loss"]) for r in o_sel), default="—")])
+        free = [r for r in rows if not _obstacle13(r) and _channel(r) == channel]
+        for path in PATHS:
+            sel = [r for r in free if p(r, "path.kind") == path]
+            tt = {a: group([r for r in sel if _adaptive(r) == a], _n_of, "travel_time_s")
+                  for a in (True, False)}
+            saved = {}
+            for n in ns:
+                a, f = tt[True].get(n, nan), tt[False].get(n, nan)
+                if a.n and f.n:
+                    d = diff_ci(f, a)
+                    saved[n] = Estimate(100.0 * d.mean / f.mean, 100.0 * d.ci / f.mean, d.n)
+                    table_b.append([channel, path, n, a, f, saved[n]])
+            colour = PATH_COLOURS[path]
+            _series(axes[1], saved, ns, f"{path} ({channel})", color=colour, ls=ls)
+            if channel == "ideal":
+                _series(axes[2], tt[True], ns, f"{path}, adaptive", color=colour)
+                _series(axes[2], tt[False], ns, f"{path}, fixed", ls=":", marker="s", color=colour)
+    axes[0].set_title("(a) topology stability S_ta, 600 m obstacle, line")
     axes[1].axhline(0.0, color="0.5", lw=0.8)
     axes[1].set_title("(b) travel time saved by self-adaptation (%), no obstacle")
-    axes[2].set_title("travel time (s), no obstacle")
+    axes[2].set_title("travel time (s), no obstacle, ideal information")
     for ax in axes:
         ax.set_xlabel("N")
         ax.legend(fontsize=7)
     fig.suptitle("Fig. 13: self-adaptive vs fixed ratios (alpha_A/alpha_R = beta_G/beta_T = 1), "
-                 "leaderless, 95 % CI")
-    summary.table("Fig. 13(a) (stability with the obstacle)", ["N", "S_ta adaptive", "S_ta fixed",
+                 "leaderless, 95 % CI (solid: ideal information, dashed: 1 Hz HELLOs)")
+    summary.table("Fig. 13(a) (stability with the obstacle)", ["channel", "N", "S_ta adaptive", "S_ta fixed",
                                                                "change", "S_ta bypass adaptive",
                                                                "S_ta bypass fixed", "E_oa adaptive",
                                                                "E_oa fixed", "member loss (max)"], table_a)
     summary.table("Fig. 13(b) (travel time without obstacle; saved = (fixed - adaptive) / fixed)",
-                  ["path", "N", "T adaptive (s)", "T fixed (s)", "saved (%)"], table_b)
+                  ["channel", "path", "N", "T adaptive (s)", "T fixed (s)", "saved (%)"], table_b)
     return _save(fig, out, "fig13.png")
 
 
