@@ -270,6 +270,9 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
                     ax.set_title(f"{path}: {label}")
                     ax.set_xlabel("N")
             axes[i][0].legend(fontsize=7)
+            for ax in axes[i][:2]:
+                # Egalitarian times and distances run from ~1x to ~50x the hierarchical ones.
+                ax.set_yscale("log", nonpositive="clip")
             nan = Estimate(math.nan, math.nan, 0)
             for n in ns:
                 h, e = per["hierarchical"], per["egalitarian"]
