@@ -12,12 +12,14 @@ Topics. ``/robots/state`` (netswarm.RobotStates), ``/radio/packets`` (netswarm.P
 ``/tf`` (foxglove.FrameTransform ``world`` -> ``swarm``, the swarm's centroid) and the
 ``foxglove.SceneUpdate`` topics of :mod:`netswarm.record.scene`, at ``scene_rate_hz`` of sim time.
 
-The file. It is written under a temporary name in the target directory and renamed into place when the
-run finishes. If the run raises or is interrupted, the file is finished (so it stays a valid MCAP), its
-metadata says ``complete = false`` with the reason, and it is kept as ``<stem>.incomplete.mcap`` next
-to the target, so the target name only ever holds a complete run. If the disk fills or a write fails,
-the temporary file is removed and :class:`RecordingError` is raised. Nothing accumulates per event in
-memory: buffers hold one control step.
+The file. Its first record after the header is the ``netswarm.start`` metadata (what identifies the run:
+scenario, seed, version, command, epoch), flushed to disk at once; the ``netswarm`` metadata written at
+close repeats it and adds how the run ended. It is written under a temporary name in the target
+directory and renamed into place when the run finishes. If the run raises or is interrupted, the file is
+finished (so it stays a valid MCAP), its metadata says ``complete = false`` with the reason, and it is
+kept as ``<stem>.incomplete.mcap`` next to the target, so the target name only ever holds a complete run.
+If the disk fills or a write fails, the temporary file is removed and :class:`RecordingError` is
+raised. Nothing accumulates per event in memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
 (foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.
@@ -55,12 +57,14 @@ from netswarm.record.pbwire import enc_bool, enc_double, enc_packed, enc_varint_
 from netswarm.record.recorder import StepSnapshot
 from netswarm.record.scene import SceneEncoder
 from netswarm.record.schemas import (
+    CLOSE_RECORD,
     LOSS_REASONS,
     ROBOT_ROWS,
     ROBOT_STATES_CONNECTED,
     ROBOT_STATES_T,
     ROBOT_STATES_TRAVELLING,
     SCHEMA_DATA,
+    START_RECORD,
     TABLE_AGE_MAX,
     TABLE_AGE_MEAN,
     TABLE_COLUMNS,
@@ -174,6 +178,16 @@ class McapRecorder:
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="", compression_level=1,
                                    compression_threads=1)
         self._writer = foxglove.open_mcap(self._file, context=self.ctx, writer_options=options)
+        # What identifies the run goes first and straight to disk: a file cut short by a crash still
+        # names its scenario, seed and version once recovered (``netswarm recover``).
+        try:
+            self._writer.write_metadata(START_RECORD, self.identification())
+            self._writer.flush()
+        except (OSError, RuntimeError) as err:
+            cause: BaseException = self._file.error or err
+            self.abandon()
+            raise RecordingError(f"--mcap: write failed ({getattr(cause, 'strerror', None) or cause})",
+                                 bad_input=False) from None
 
     def _channels(self) -> None:
         ctx = self.ctx
@@ -393,12 +407,16 @@ class McapRecorder:
             time.sleep(ahead)
 
     # -------------------------------------------------------------------------------- closing
-    def metadata(self, complete: bool, reason: str) -> dict[str, str]:
+    def identification(self) -> dict[str, str]:
+        """What identifies the run, known before it starts: the ``netswarm.start`` record's contents.
+
+        Written first, right after the file header, so that a file cut short by a crash (and
+        recovered) still says which scenario, seed and version it records and where its time starts.
+        No wall-clock time: equal runs give equal bytes.
+        """
         sc = self.scenario
         return {
             "schema_version": SCHEMA_VERSION,
-            "complete": "true" if complete else "false",
-            "end_reason": reason,
             "scenario_name": sc.name,
             "scenario_toml": scenario_toml(sc),
             "scenario_json": json.dumps(sc.model_dump(mode="json"), sort_keys=True),
@@ -406,12 +424,23 @@ class McapRecorder:
             "version": __version__,
             "command": json.dumps(self.command),
             "epoch_ns": str(EPOCH_NS),
+            "start_ns": str(EPOCH_NS),  # log time of the run's start, t = 0 s
             "time_unit": "log_time = epoch_ns + round(t_s * 1e9)",
             "scene_rate_hz": repr(self.scene_rate_hz),
-            "pair_radius_m": repr(self.pair_radius_m),
             "loss_reasons": json.dumps(list(LOSS_REASONS)),
-            "metrics_json": json.dumps(json_safe(self.end_metrics)) if self.end_metrics else "",
         }
+
+    def metadata(self, complete: bool, reason: str) -> dict[str, str]:
+        """The closing ``netswarm`` record: the identification, how the run ended, and its metrics."""
+        meta = self.identification()
+        del meta["start_ns"]  # the closing record keeps exactly the keys it always had
+        meta.update({
+            "complete": "true" if complete else "false",
+            "end_reason": reason,
+            "pair_radius_m": repr(self.pair_radius_m),
+            "metrics_json": json.dumps(json_safe(self.end_metrics)) if self.end_metrics else "",
+        })
+        return meta
 
     def close(self, *, complete: bool, reason: str = "finished") -> Path | None:
         """Finish the file (valid either way) and move it to its final name; returns that name."""
@@ -424,7 +453,7 @@ class McapRecorder:
             return None
         failed: BaseException | None = None
         try:
-            self._writer.write_metadata("netswarm", self.metadata(complete, reason))
+            self._writer.write_metadata(CLOSE_RECORD, self.metadata(complete, reason))
             self._writer.close()
             assert self._file is not None
             self._file.fh.close()

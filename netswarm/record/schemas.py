@@ -9,6 +9,10 @@
 * ``netswarm.TableBatch`` on ``/tables/changes`` — every neighbour-table entry added, refreshed or removed
   at this step (with the time each was heard or expired) and the tables' staleness.
 
+Two metadata records name the run: ``netswarm.start`` (:data:`START_RECORD`), written first, holds what
+identifies it (scenario, seed, version, command, epoch); ``netswarm`` (:data:`CLOSE_RECORD`), written at
+close, repeats that and adds how the run ended (``complete``, ``end_reason``) and its metrics.
+
 Column numbers below are the protobuf field numbers; the descriptor set embedded in every file is built
 from the same tables, so writer, reader and schema cannot disagree.
 """
@@ -29,11 +33,13 @@ from netswarm.record.pbwire import (
 )
 
 __all__ = [
+    "CLOSE_RECORD",
     "LOSS_REASONS",
     "PACKET_COLUMNS",
     "ROBOT_ROW",
     "ROBOT_ROWS",
     "SCHEMA_DATA",
+    "START_RECORD",
     "TABLE_COLUMNS",
 ]
 
@@ -67,6 +73,8 @@ PACKET_COLUMNS: dict[str, tuple[int, str]] = {
     "loss_seq": (23, "<i4"), "loss_reason": (24, "<i4"),
 }
 PACKET_T = 1
+START_RECORD = "netswarm.start"  # metadata written first: what identifies the run
+CLOSE_RECORD = "netswarm"  # metadata written at close: the identification plus how the run ended
 LOSS_REASONS = ("out_of_range", "channel", "receiver_failed", "jammed")  # loss_reason codes 0, 1, 2, 3
 
 TABLE_COLUMNS: dict[str, tuple[int, str]] = {
