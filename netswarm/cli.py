@@ -137,7 +137,8 @@ def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
         rows = rows + _OBSTACLE_ROWS
     for key, label, fmt in rows:
         v = metrics[key]
-        table.add_row(label, "n/a" if isinstance(v, float) and math.isnan(v) else fmt.format(v))
+        undefined = v is None or (isinstance(v, float) and math.isnan(v))
+        table.add_row(label, "n/a" if undefined else fmt.format(v))
     console = Console()
     console.print(table)
     sim = metrics["sim_time_s"]
@@ -227,16 +228,23 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     from netswarm.record.replay import metrics_from_log
 
     lm = metrics_from_log(args.log)
+    metrics = lm.as_dict()
     record = {"scenario": lm.metadata.get("scenario_name"), "seed": int(lm.metadata.get("seed", "0")),
-              "complete": lm.complete, "metrics": lm.metrics.as_dict()}
+              "complete": lm.complete, "metrics": metrics}
     if not lm.complete:
+        record["end_reason"] = lm.metadata.get("end_reason")
         print(f"netswarm: warning: {args.log} is marked incomplete "
               f"({lm.metadata.get('end_reason')}); metrics cover the recorded part only", file=sys.stderr)
+    if lm.unknown:
+        print(f"netswarm: warning: the log ends at {lm.recorded_until_s:.1f} s, before the run did: "
+              "arrivals, travel time and the run's end state are unknown (null)", file=sys.stderr)
     if args.json:
         print(json.dumps(_json_safe(record), indent=2, sort_keys=True))
     else:
-        _print_metrics(lm.metrics.as_dict(), f"{args.log}  (recomputed from the log, {lm.steps} steps)",
-                       0.0)
+        _print_metrics(metrics, f"{args.log}  (recomputed from the log, {lm.steps} steps)", 0.0)
+        if lm.unknown:
+            print(f"the log ends at {lm.recorded_until_s:.1f} s of simulated time, before the run's end: "
+                  "n/a marks what it cannot know")
     return 0
 
 

@@ -16,7 +16,7 @@ from mcap.stream_reader import StreamReader
 
 import netswarm
 from netswarm.record.mcap_sink import McapRecorder
-from netswarm.record.replay import read_metadata
+from netswarm.record.replay import UNKNOWN_BEFORE_END, metrics_from_log, read_metadata
 from netswarm.sim import run
 from tests.recording import decoded_messages, small_scenario
 
@@ -58,3 +58,23 @@ def test_the_run_is_identified_by_the_first_record_after_the_header(complete_log
     assert "complete" not in ident  # how the run ends is only known at close
     meta = read_metadata(complete_log)  # the closing record still wins for a whole file
     assert meta["complete"] == "true" and meta["end_reason"] == "finished"
+
+
+# ------------------------------------------------------------------------------- metrics of a cut log
+def test_metrics_of_a_log_cut_after_some_arrivals_claim_no_arrival_or_travel_time(tmp_path: Path) -> None:
+    sc = small_scenario()  # robots arrive at 122.0-123.0 s; cut in between
+
+    def cut(now: float, total: float) -> None:
+        if now >= 122.5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt), McapRecorder(sc, sc.seed, path=tmp_path / "c.mcap") as rec:
+        run(sc, recorder=rec, progress=cut)
+    lm = metrics_from_log(tmp_path / "c.incomplete.mcap")
+    arrived = [e for t, _, _, e in decoded_messages(tmp_path / "c.incomplete.mcap")
+               if t == "/events" and e["kind"] == "arrived"]
+    assert 0 < len(arrived) < sc.swarm.n_robots  # some arrivals are in the log, not all
+    d = lm.as_dict()
+    assert lm.unknown == UNKNOWN_BEFORE_END
+    assert d["travel_time_s"] is None and d["arrived_fraction"] is None and d["timed_out"] is None
+    assert d["packets_sent"] > 0 and d["sim_time_s"] == lm.recorded_until_s == 122.5

@@ -8,6 +8,12 @@ tables from ``/tables/changes`` (every entry added, refreshed and removed, with 
 and the channel counters from every HELLO, delivery and loss in ``/radio/packets``, summed in the order
 the medium summed them. The run's end metrics stored in the file are never read, so comparing the two is
 a real check of the log.
+
+A log that stops before the run's end (no ``end`` event: interrupted, or killed and recovered) gives the
+metrics of its recorded part, and :data:`UNKNOWN_BEFORE_END` — what only the end decides, such as
+arrivals and T — is undefined (``None`` in :meth:`LogMetrics.as_dict`). :func:`read_metadata` takes the
+closing ``netswarm`` record, or for a file that never got one the ``netswarm.start`` record, marked
+``complete = false``.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import json
 import math
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,31 +40,44 @@ from netswarm.radio.packets import Role
 from netswarm.record.errors import LogError
 from netswarm.record.pbwire import I64, LEN, VARINT, decode_fields, read_rows
 from netswarm.record.schemas import (
+    CLOSE_RECORD,
     PACKET_COLUMNS,
     ROBOT_ROWS,
     ROBOT_STATES_CONNECTED,
     ROBOT_STATES_ROBOTS,
     ROBOT_STATES_T,
     ROBOT_STATES_TRAVELLING,
+    START_RECORD,
     TABLE_COLUMNS,
 )
 
-__all__ = ["LogInfo", "LogMetrics", "info", "metrics_from_log", "read_metadata"]
+__all__ = ["UNKNOWN_BEFORE_END", "LogInfo", "LogMetrics", "info", "metrics_from_log", "read_metadata"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
 def read_metadata(path: Path) -> dict[str, str]:
+    """The run's netswarm metadata: the closing record, or else the start record marked incomplete.
+
+    A file cut short (killed, then recovered) has only the ``netswarm.start`` record;
+    its metadata is that identification with ``complete = false`` and an ``end_reason`` saying so.
+    """
+    found: dict[str, dict[str, str]] = {}
     try:
         with path.open("rb") as fh:
             for record in make_reader(fh).iter_metadata():
-                if record.name == "netswarm":
-                    return dict(record.metadata)
+                if record.name in (CLOSE_RECORD, START_RECORD):
+                    found.setdefault(record.name, dict(record.metadata))
     except OSError as err:
         raise LogError(f"{path}: cannot read ({err.strerror})") from None
     except Exception as err:  # the mcap reader raises its own error types for corrupt files
         raise LogError(f"{path}: not a readable MCAP file ({err})") from None
+    if CLOSE_RECORD in found:
+        return found[CLOSE_RECORD]
+    if START_RECORD in found:
+        return {**found[START_RECORD], "complete": "false",
+                "end_reason": "cut short: the recording was never closed (killed?)"}
     raise LogError(f"{path}: no netswarm metadata (not written by netswarm run --mcap?)")
 
 
@@ -168,6 +187,15 @@ class _Channel:
         c.latency_max_s = max(c.latency_max_s, float(lat.max()))
 
 
+# What a log that stops before the run's end (no ``end`` event: interrupted, killed) cannot know: how
+# the run came out. These are ``None`` in :meth:`LogMetrics.as_dict` (NaN in ``metrics`` where a float).
+UNKNOWN_BEFORE_END: tuple[str, ...] = (
+    "arrived_fraction", "travel_time_s", "completion_time_s", "travel_distance_m", "travel_efficiency",
+    "travel_variance_index", "member_loss", "false_arrivals", "final_neighbour_deviation_mean_m",
+    "lost_leader_final", "timed_out",
+)
+
+
 @dataclass
 class LogMetrics:
     metrics: RunMetrics
@@ -175,6 +203,15 @@ class LogMetrics:
     metadata: dict[str, str]
     complete: bool
     steps: int
+    # Metrics the log cannot determine (UNKNOWN_BEFORE_END when it stops before the run's end).
+    unknown: tuple[str, ...] = ()
+    recorded_until_s: float = math.nan  # time of the last logged control step
+
+    def as_dict(self) -> dict[str, Any]:
+        """The metrics, with ``None`` for each one the log cannot determine."""
+        out = self.metrics.as_dict()
+        out.update(dict.fromkeys(self.unknown))
+        return out
 
 
 def _messages(path: Path, topics: list[str]) -> Iterator[tuple[str, bytes]]:
@@ -242,6 +279,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
     last_pairs: Any = None
     start_pos = np.zeros((n, 3))
     steps = 0
+    ended = False
     obs = _ObstacleReplay(sc)
     for topic, data in _messages(path, ["/events", "/radio/packets", "/tables/changes", "/robots/state"]):
         if topic == "/radio/packets":
@@ -257,6 +295,8 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 travel_start_s, init_bic = float(ev["t_s"]), bool(d["biconnected"])
             elif kind == "arrived":
                 arrival_s[int(d["robot"])] = float(d["travel_time_s"])
+            elif kind == "end":
+                ended = True
             else:
                 obs.event(kind, d)
         else:
@@ -289,9 +329,17 @@ def metrics_from_log(path: Path) -> LogMetrics:
             last, last_pairs = st, pairs
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
-    return LogMetrics(_finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, start_pos,
-                              travel_start_s, init_bic, arrival_s, obs.finish()),
-                      channel.c, meta, meta.get("complete") == "true", steps)
+    metrics = _finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, start_pos, travel_start_s,
+                      init_bic, arrival_s, obs.finish())
+    unknown: tuple[str, ...] = ()
+    if not ended:
+        # The log stops before the run did: what the run came to (arrivals, T, state at the end) is not
+        # in it. The rest covers the recorded part.
+        unknown = UNKNOWN_BEFORE_END
+        floats = {f.name for f in fields(RunMetrics) if f.type in ("float", float)}
+        nans: dict[str, Any] = {k: math.nan for k in unknown if k in floats}
+        metrics = replace(metrics, **nans)
+    return LogMetrics(metrics, channel.c, meta, meta.get("complete") == "true", steps, unknown, last.t_s)
 
 
 def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ctr: ChannelCounters,
