@@ -1,11 +1,13 @@
 """Command line: ``netswarm run SCENARIO [--seed N] [--out DIR] [--mcap FILE] [--live]``, ``netswarm check
 SCENARIO``, and ``netswarm metrics FILE.mcap`` / ``netswarm info FILE.mcap`` for recorded runs,
-``netswarm sweep FILE`` and ``netswarm figures STORE_DIR``.
+``netswarm recover FILE [-o OUT]`` for a recording cut short, ``netswarm sweep FILE`` and
+``netswarm figures STORE_DIR``.
 
 Exit status: 0 success, 1 the log could not be written (e.g. full disk), 2 bad input (one line on stderr
 naming the field and the rule), 130 interrupted (Ctrl-C or SIGTERM). Results are written atomically
 (temporary file, then rename), so a failed or interrupted run never leaves a partial ``metrics.json``;
-an interrupted ``--mcap`` recording is finished and kept as ``<stem>.incomplete.mcap``.
+an interrupted ``--mcap`` recording is finished and kept as ``<stem>.incomplete.mcap``; a killed one
+leaves its hidden temporary file, which ``netswarm recover`` turns into a readable, incomplete log.
 """
 
 from __future__ import annotations
@@ -248,6 +250,27 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from netswarm.record.errors import LogError
+    from netswarm.record.recover import default_output, recover
+
+    out = args.output if args.output is not None else default_output(args.file)
+    if not args.file.is_file():
+        raise LogError(f"{args.file}: no such file")
+    if out.exists():
+        raise LogError(f"-o: {out} exists; remove it or name another output")
+    if not out.parent.is_dir():
+        raise LogError(f"-o: directory {out.parent} does not exist")
+    rep = recover(args.file, out)
+    lost = f"; stopped at {rep.stopped}, {rep.lost_bytes:,} bytes unread" if rep.stopped else ""
+    salvaged = f" ({rep.salvaged:,} from an unfinished chunk)" if rep.salvaged else ""
+    print(f"recovered {rep.messages:,} messages{salvaged} on {rep.channels} channels into {out}{lost}")
+    if not rep.identified:
+        print("netswarm: warning: no netswarm.start record (not a netswarm run, or written by an older "
+              "netswarm): netswarm info/metrics will not read it", file=sys.stderr)
+    return 0
+
+
 def _cmd_info(args: argparse.Namespace) -> int:
     from netswarm.record.replay import format_info, info
 
@@ -309,6 +332,11 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="summarise an MCAP log: topics, counts, duration, scenario")
     i.add_argument("log", type=Path)
     i.set_defaults(func=_cmd_info)
+    rc = sub.add_parser("recover", help="make a recording cut short (killed run's .tmp file) readable")
+    rc.add_argument("file", type=Path, help="the interrupted temporary file or a truncated MCAP")
+    rc.add_argument("-o", "--output", type=Path, default=None, metavar="OUT",
+                    help="where to write (default: <name>.recovered.mcap beside FILE)")
+    rc.set_defaults(func=_cmd_recover)
     c = sub.add_parser("check", help="validate a scenario file")
     c.add_argument("scenario", type=Path)
     c.set_defaults(func=_cmd_check)

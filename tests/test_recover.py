@@ -7,16 +7,23 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
 from collections import Counter
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 from mcap.records import Header, Metadata
 from mcap.stream_reader import StreamReader
 
 import netswarm
+from netswarm.cli import EXIT_BAD_INPUT, main
 from netswarm.record.mcap_sink import McapRecorder
-from netswarm.record.replay import UNKNOWN_BEFORE_END, metrics_from_log, read_metadata
+from netswarm.record.recover import default_output, recover
+from netswarm.record.replay import UNKNOWN_BEFORE_END, metrics_equal, metrics_from_log, read_metadata
 from netswarm.sim import run
 from tests.recording import decoded_messages, small_scenario
 
@@ -58,6 +65,133 @@ def test_the_run_is_identified_by_the_first_record_after_the_header(complete_log
     assert "complete" not in ident  # how the run ends is only known at close
     meta = read_metadata(complete_log)  # the closing record still wins for a whole file
     assert meta["complete"] == "true" and meta["end_reason"] == "finished"
+
+
+# ------------------------------------------------------------------------------- a real SIGKILL
+LONG_TOML = """\
+name = "killed"
+seed = 7
+[swarm]
+n_robots = 10
+[path]
+kind = "line"
+length_m = 10000.0
+[run]
+max_time_s = 3000.0
+"""
+
+
+def test_a_killed_run_is_recovered_into_an_incomplete_log_that_info_and_metrics_read(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = tmp_path / "killed.toml"
+    scenario.write_text(LONG_TOML)
+    target = tmp_path / "run.mcap"
+    proc = subprocess.Popen([sys.executable, "-c", CLI, "run", str(scenario), "--quiet", "--out",
+                             str(tmp_path), "--mcap", str(target)], env=_env(), stderr=subprocess.PIPE)
+    try:
+        # Past the start record and at least one whole chunk (the first is ~200 kB compressed).
+        deadline = time.monotonic() + 90
+        tmp: Path | None = None
+        while time.monotonic() < deadline and proc.poll() is None:
+            tmps = list(tmp_path.glob(".run.mcap.*.tmp"))
+            if tmps and tmps[0].stat().st_size > 150_000:
+                tmp = tmps[0]
+                break
+            time.sleep(0.02)
+        assert tmp is not None, f"no temporary file grew (exit {proc.poll()})"
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    assert not target.exists() and tmp.exists()
+
+    # The temporary file itself is no MCAP a reader opens; the error points to the way out.
+    assert main(["info", str(tmp)]) == EXIT_BAD_INPUT
+    assert "netswarm recover" in capsys.readouterr().err
+
+    assert main(["recover", str(tmp)]) == 0
+    out = tmp_path / "run.recovered.mcap"
+    said = capsys.readouterr()
+    assert said.err == "" and f"into {out}" in said.out and "; stopped at " in said.out
+    counts = _counts(out)  # every recovered message decodes with its schema
+    recovered = sum(counts.values())
+    assert recovered > 0 and f"recovered {recovered:,} messages" in said.out
+    # A step logs its packets before its robot states; the cut may fall between the two.
+    assert counts["/robots/state"] > 10 and 0 <= counts["/radio/packets"] - counts["/robots/state"] <= 1
+
+    assert main(["info", str(out)]) == 0
+    info = capsys.readouterr().out
+    assert "complete    false  (cut short" in info and "run         killed  seed 7" in info
+    assert [ln.split() for ln in info.splitlines() if ln.lstrip().startswith("total")] == [
+        ["total", f"{recovered:,}"]]
+
+    assert main(["metrics", str(out), "--json"]) == 0
+    said = capsys.readouterr()
+    printed = json.loads(said.out)
+    assert printed["complete"] is False and printed["seed"] == 7 and printed["scenario"] == "killed"
+    assert "incomplete" in said.err and "before the run did" in said.err
+    m = printed["metrics"]
+    assert m["packets_sent"] > 0 and m["sim_time_s"] > 0
+    assert all(m[k] is None for k in UNKNOWN_BEFORE_END)
+
+    # The other route, pymcap-cli's recover, gives a file netswarm reads too: the start record is copied.
+    tool = Path(sys.executable).with_name("pymcap-cli")
+    if tool.exists():
+        other = tmp_path / "pymcap.mcap"
+        subprocess.run([str(tool), "recover", str(tmp), "-o", str(other)], capture_output=True, timeout=120)
+        assert read_metadata(other)["seed"] == "7" and read_metadata(other)["complete"] == "false"
+
+
+# ------------------------------------------------------------------------------- recover itself
+def test_recovering_a_whole_log_keeps_every_message_and_the_same_metrics(complete_log: Path,
+                                                                         tmp_path: Path) -> None:
+    out = tmp_path / "copy.mcap"
+    rep = recover(complete_log, out)
+    assert rep.stopped == "" and rep.lost_bytes == 0
+    assert _counts(out) == _counts(complete_log)
+    a, b = metrics_from_log(complete_log), metrics_from_log(out)
+    assert b.complete and b.unknown == ()
+    assert metrics_equal(a.metrics.as_dict(), b.metrics.as_dict())
+
+
+def test_recover_keeps_the_whole_messages_of_a_chunk_cut_in_the_middle(complete_log: Path,
+                                                                       tmp_path: Path) -> None:
+    data = complete_log.read_bytes()
+    with complete_log.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None
+    chunk = max(summary.chunk_indexes, key=lambda c: c.chunk_length)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:chunk.chunk_start_offset + chunk.chunk_length // 2])
+    rep = recover(cut, tmp_path / "out.mcap")
+    total = sum(_counts(complete_log).values())
+    got = sum(_counts(tmp_path / "out.mcap").values())
+    assert rep.salvaged > 0 and "a cut chunk record" in rep.stopped
+    assert 0 < got < total and got == rep.messages
+    assert read_metadata(tmp_path / "out.mcap")["complete"] == "false"
+
+
+def test_recover_names_its_output_after_the_run_and_refuses_to_overwrite(
+        complete_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert default_output(Path("/d/.run.mcap.ab_12cd9.tmp")) == Path("/d/run.recovered.mcap")
+    assert default_output(Path("/d/cut.mcap")) == Path("/d/cut.recovered.mcap")
+    existing = tmp_path / "taken.mcap"
+    existing.write_bytes(b"keep me")
+    assert main(["recover", str(complete_log), "-o", str(existing)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "exists" in err
+    assert existing.read_bytes() == b"keep me"
+
+
+def test_recover_of_a_file_that_is_not_mcap_is_bad_input_and_writes_nothing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bogus = tmp_path / "x.mcap"
+    bogus.write_bytes(b"not an mcap file at all")
+    assert main(["recover", str(bogus)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not an MCAP file" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.mcap"]
 
 
 # ------------------------------------------------------------------------------- metrics of a cut log

@@ -18,8 +18,9 @@ close repeats it and adds how the run ended. It is written under a temporary nam
 directory and renamed into place when the run finishes. If the run raises or is interrupted, the file is
 finished (so it stays a valid MCAP), its metadata says ``complete = false`` with the reason, and it is
 kept as ``<stem>.incomplete.mcap`` next to the target, so the target name only ever holds a complete run.
-If the disk fills or a write fails, the temporary file is removed and :class:`RecordingError` is
-raised. Nothing accumulates per event in memory: buffers hold one control step.
+A process killed outright leaves the temporary file, which :mod:`netswarm.record.recover` makes
+readable. If the disk fills or a write fails, the temporary file is removed and :class:`RecordingError`
+is raised. Nothing accumulates per event in memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
 (foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.

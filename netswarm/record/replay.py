@@ -41,7 +41,9 @@ from netswarm.record.errors import LogError
 from netswarm.record.pbwire import I64, LEN, VARINT, decode_fields, read_rows
 from netswarm.record.schemas import (
     CLOSE_RECORD,
+    MCAP_MAGIC,
     PACKET_COLUMNS,
+    RECOVERY_RECORD,
     ROBOT_ROWS,
     ROBOT_STATES_CONNECTED,
     ROBOT_STATES_ROBOTS,
@@ -60,25 +62,39 @@ IntArray = NDArray[np.int64]
 def read_metadata(path: Path) -> dict[str, str]:
     """The run's netswarm metadata: the closing record, or else the start record marked incomplete.
 
-    A file cut short (killed, then recovered) has only the ``netswarm.start`` record;
+    A file cut short (killed, then ``netswarm recover``-ed) has only the ``netswarm.start`` record;
     its metadata is that identification with ``complete = false`` and an ``end_reason`` saying so.
     """
     found: dict[str, dict[str, str]] = {}
     try:
         with path.open("rb") as fh:
             for record in make_reader(fh).iter_metadata():
-                if record.name in (CLOSE_RECORD, START_RECORD):
+                if record.name in (CLOSE_RECORD, START_RECORD, RECOVERY_RECORD):
                     found.setdefault(record.name, dict(record.metadata))
     except OSError as err:
         raise LogError(f"{path}: cannot read ({err.strerror})") from None
     except Exception as err:  # the mcap reader raises its own error types for corrupt files
-        raise LogError(f"{path}: not a readable MCAP file ({err})") from None
+        raise LogError(f"{path}: not a readable MCAP file ({err}){_recover_hint(path)}") from None
     if CLOSE_RECORD in found:
         return found[CLOSE_RECORD]
     if START_RECORD in found:
+        recovered = found.get(RECOVERY_RECORD)
+        how = f"; recovered from {recovered.get('source')}" if recovered else ""
         return {**found[START_RECORD], "complete": "false",
-                "end_reason": "cut short: the recording was never closed (killed?)"}
+                "end_reason": f"cut short: the recording was never closed (killed?){how}"}
     raise LogError(f"{path}: no netswarm metadata (not written by netswarm run --mcap?)")
+
+
+def _recover_hint(path: Path) -> str:
+    """A pointer to ``netswarm recover`` when ``path`` starts like an MCAP but cannot be opened."""
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(len(MCAP_MAGIC))
+    except OSError:
+        return ""
+    if head != MCAP_MAGIC:
+        return ""
+    return f"; if the recording was cut short, `netswarm recover {path}` makes it readable"
 
 
 def _columns(buf: bytes, spec: dict[str, tuple[int, str]]) -> tuple[float, dict[str, NDArray[Any]]]:

@@ -11,7 +11,8 @@
 
 Two metadata records name the run: ``netswarm.start`` (:data:`START_RECORD`), written first, holds what
 identifies it (scenario, seed, version, command, epoch); ``netswarm`` (:data:`CLOSE_RECORD`), written at
-close, repeats that and adds how the run ended (``complete``, ``end_reason``) and its metrics.
+close, repeats that and adds how the run ended (``complete``, ``end_reason``) and its metrics;
+``netswarm.recovered`` (:data:`RECOVERY_RECORD`) is added by ``netswarm recover`` to a file it rebuilt.
 
 Column numbers below are the protobuf field numbers; the descriptor set embedded in every file is built
 from the same tables, so writer, reader and schema cannot disagree.
@@ -35,7 +36,9 @@ from netswarm.record.pbwire import (
 __all__ = [
     "CLOSE_RECORD",
     "LOSS_REASONS",
+    "MCAP_MAGIC",
     "PACKET_COLUMNS",
+    "RECOVERY_RECORD",
     "ROBOT_ROW",
     "ROBOT_ROWS",
     "SCHEMA_DATA",
@@ -75,6 +78,8 @@ PACKET_COLUMNS: dict[str, tuple[int, str]] = {
 PACKET_T = 1
 START_RECORD = "netswarm.start"  # metadata written first: what identifies the run
 CLOSE_RECORD = "netswarm"  # metadata written at close: the identification plus how the run ended
+RECOVERY_RECORD = "netswarm.recovered"  # added by netswarm recover: where the file came from, what was lost
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 LOSS_REASONS = ("out_of_range", "channel", "receiver_failed", "jammed")  # loss_reason codes 0, 1, 2, 3
 
 TABLE_COLUMNS: dict[str, tuple[int, str]] = {
