@@ -20,7 +20,8 @@ finished (so it stays a valid MCAP), its metadata says ``complete = false`` with
 kept as ``<stem>.incomplete.mcap`` next to the target, so the target name only ever holds a complete run.
 A process killed outright leaves the temporary file, which :mod:`netswarm.record.recover` makes
 readable. If the disk fills or a write fails, the temporary file is removed and :class:`RecordingError`
-is raised. Nothing accumulates per event in memory: buffers hold one control step.
+is raised, and the SDK's own log record of the failure is dropped, so the one-line error is all a user
+sees. Nothing accumulates per event in memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
 (foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
 import os
 import sys
@@ -123,6 +125,7 @@ class McapRecorder:
         self.live = live
         self.ctx = foxglove.Context()
         self._tmp: Path | None = None
+        self._quiet: _SdkWriteFailureFilter | None = None
         self._file: GuardedFile | None = None
         self._writer: Any = None
         self._server: Any = None
@@ -174,6 +177,8 @@ class McapRecorder:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         self._file = GuardedFile(os.fdopen(fd, "wb"))
+        self._quiet = _SdkWriteFailureFilter(self._file)
+        logging.getLogger(_SDK_LOGGER).addFilter(self._quiet)
         # zstd level 1 on one worker thread: at N = 1000 compression is most of the logging cost, and
         # this pair measured 15x -> 28x real time against level 3 in-thread, for ~9 % larger files.
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="", compression_level=1,
@@ -448,6 +453,12 @@ class McapRecorder:
         if self._closed:
             return self.final_path
         self._closed = True
+        try:
+            return self._finish(complete, reason)
+        finally:
+            self._unquiet()
+
+    def _finish(self, complete: bool, reason: str) -> Path | None:
         if self._server is not None:
             self._server.stop()
         if self._writer is None or self._tmp is None or self.target is None:
@@ -483,6 +494,12 @@ class McapRecorder:
                 self._file.fh.close()
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
+        self._unquiet()
+
+    def _unquiet(self) -> None:
+        if self._quiet is not None:
+            logging.getLogger(_SDK_LOGGER).removeFilter(self._quiet)
+            self._quiet = None
 
     def __enter__(self) -> McapRecorder:
         return self
@@ -498,6 +515,21 @@ class McapRecorder:
             # The original exception is the one to report, not a failure to finish the file.
             with contextlib.suppress(RecordingError):
                 self.close(complete=False, reason=reason)
+
+
+# foxglove-sdk reports a failed write of a message through Python logging (this logger, WARNING, with the
+# Python traceback embedded) before the recorder stops the run with its own one-line error. The filter
+# drops exactly those records, and only once its recorder's file has failed; every other record passes.
+_SDK_LOGGER = "foxglove.log_sink_set"
+
+
+class _SdkWriteFailureFilter(logging.Filter):
+    def __init__(self, file: GuardedFile) -> None:
+        super().__init__()
+        self.file = file
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return self.file.error is None or "McapError(Io(" not in record.getMessage()
 
 
 _SUMMARY_SCHEMA: dict[str, Any] = {
