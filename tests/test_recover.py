@@ -271,3 +271,29 @@ def test_a_disk_full_before_the_start_record_is_written_is_one_line_and_no_file(
     assert main(["run", str(scenario), "--quiet", "--out", str(out), "--mcap", str(out / "f.mcap")]) == 1
     assert capsys.readouterr().err == NO_SPACE
     assert list(out.iterdir()) == []
+
+
+class _SignalsWhileClosing:
+    """A writer stand-in that receives Ctrl-C just as the closing record is written."""
+
+    def __init__(self, writer: Any) -> None:
+        self.writer = writer
+
+    def write_metadata(self, name: str, metadata: dict[str, str]) -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        self.writer.write_metadata(name, metadata)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.writer, name)
+
+
+def test_ctrl_c_while_the_file_is_finished_still_leaves_it_whole_under_its_name(tmp_path: Path) -> None:
+    sc = small_scenario(run={"max_time_s": 20.0})
+    target = tmp_path / "r.mcap"
+    rec = McapRecorder(sc, sc.seed, path=target)
+    with pytest.raises(KeyboardInterrupt), rec:
+        run(sc, recorder=rec)
+        rec._writer = _SignalsWhileClosing(rec._writer)
+    # Leaving the block normally began the close; the interrupt came after the file was finished.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.mcap"]
+    assert read_metadata(target)["complete"] == "true"

@@ -17,11 +17,12 @@ scenario, seed, version, command, epoch), flushed to disk at once; the ``netswar
 close repeats it and adds how the run ended. It is written under a temporary name in the target
 directory and renamed into place when the run finishes. If the run raises or is interrupted, the file is
 finished (so it stays a valid MCAP), its metadata says ``complete = false`` with the reason, and it is
-kept as ``<stem>.incomplete.mcap`` next to the target, so the target name only ever holds a complete run.
-A process killed outright leaves the temporary file, which :mod:`netswarm.record.recover` makes
-readable. If the disk fills or a write fails, the temporary file is removed and :class:`RecordingError`
-is raised, and the SDK's own log record of the failure is dropped, so the one-line error is all a user
-sees. Nothing accumulates per event in memory: buffers hold one control step.
+kept as ``<stem>.incomplete.mcap`` next to the target, so the target name only ever holds a complete run;
+SIGINT and SIGTERM arriving while the file is finished are held until it is. A process killed outright
+leaves the temporary file, which :mod:`netswarm.record.recover` makes readable. If the disk fills or a
+write fails, the temporary file is removed and :class:`RecordingError` is raised, and the SDK's own log
+record of the failure is dropped, so the one-line error is all a user sees. Nothing accumulates per
+event in memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
 (foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.
@@ -34,9 +35,12 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -131,17 +135,20 @@ class McapRecorder:
         self._server: Any = None
         self.final_path: Path | None = None
         self._closed = False
-        if self.target is not None:
-            self._open_file(self.target)
-        self._channels()
-        if live is not None:
-            try:
-                self._server = foxglove.start_server(name="netswarm", host=live.host, port=live.port,
-                                                     context=self.ctx)
-            except RuntimeError as err:  # address in use, unknown host, ...
-                self.abandon()
-                raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({err})",
-                                     True) from None
+        try:
+            if self.target is not None:
+                self._open_file(self.target)
+            self._channels()
+            if live is not None:
+                try:
+                    self._server = foxglove.start_server(name="netswarm", host=live.host, port=live.port,
+                                                         context=self.ctx)
+                except RuntimeError as err:  # address in use, unknown host, ...
+                    raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({err})",
+                                         True) from None
+        except BaseException:  # nothing is left behind by a recorder that never started (Ctrl-C too)
+            self.abandon()
+            raise
         self._packets = PacketLog()
         self._rows = ROBOT_ROWS.empty(self.n)
         self._rows["id"] = np.arange(self.n)
@@ -454,7 +461,10 @@ class McapRecorder:
             return self.final_path
         self._closed = True
         try:
-            return self._finish(complete, reason)
+            # Ctrl-C or SIGTERM while the file is being finished waits until it is: the file ends up
+            # whole under its final name, then the signal acts as it would have.
+            with _signals_deferred():
+                return self._finish(complete, reason)
         finally:
             self._unquiet()
 
@@ -515,6 +525,28 @@ class McapRecorder:
             # The original exception is the one to report, not a failure to finish the file.
             with contextlib.suppress(RecordingError):
                 self.close(complete=False, reason=reason)
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM (main thread only) for the block; deliver them, in order, after it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    saved: dict[int, Any] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if handler is not None:  # None: a handler not installed from Python, left alone
+            saved[sig] = handler
+            signal.signal(sig, lambda signum, frame: pending.append(signum))
+    try:
+        yield
+    finally:
+        for held, handler in saved.items():
+            signal.signal(held, handler)
+        for signum in pending:
+            signal.raise_signal(signum)
 
 
 # foxglove-sdk reports a failed write of a message through Python logging (this logger, WARNING, with the
