@@ -5,7 +5,9 @@ leaves one line on stderr and a whole file (or none)."""
 
 from __future__ import annotations
 
+import errno
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -216,60 +218,49 @@ def test_metrics_of_a_log_cut_after_some_arrivals_claim_no_arrival_or_travel_tim
 
 
 # ------------------------------------------------------------------------------- failed writes
-FULL_DISK = """\
-import errno, sys
-from netswarm.record import streams
+class _FullDisk:
+    """The file under the recorder's GuardedFile, failing with ENOSPC past ``limit`` bytes."""
 
-class FullDisk:
-    def __init__(self, fh): self.fh, self.n = fh, 0
-    def write(self, data):
+    def __init__(self, fh: Any, limit: int) -> None:
+        self.fh, self.limit, self.n = fh, limit, 0
+
+    def write(self, data: bytes) -> int:
         self.n += len(data)
-        if self.n > LIMIT: raise OSError(errno.ENOSPC, "No space left on device")
-        return self.fh.write(data)
-    def seek(self, offset, whence=0): return self.fh.seek(offset, whence)
-    def flush(self): self.fh.flush()
-    def close(self): self.fh.close()
+        if self.n > self.limit:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return int(self.fh.write(data))
 
-wrap = streams.GuardedFile.__init__
-streams.GuardedFile.__init__ = lambda self, fh: wrap(self, FullDisk(fh))
-from netswarm.cli import main
-raise SystemExit(main(sys.argv[1:]))
-"""
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return int(self.fh.seek(offset, whence))
+
+    def flush(self) -> None:
+        self.fh.flush()
+
+    def close(self) -> None:
+        self.fh.close()
 
 
 SHORT_TOML = LONG_TOML.replace("10000.0", "1500.0").replace("n_robots = 10", "n_robots = 5")
 NO_SPACE = "netswarm: error: --mcap: write failed (No space left on device)\n"
 
 
-def test_a_full_disk_mid_run_prints_exactly_one_line_on_stderr_and_leaves_no_file(tmp_path: Path) -> None:
-    # A subprocess: stderr as a user sees it, with no test harness handling the SDK's log records.
-    scenario = tmp_path / "s.toml"
-    scenario.write_text(SHORT_TOML)
-    out = tmp_path / "out"
-    out.mkdir()
-    proc = subprocess.run([sys.executable, "-c", FULL_DISK.replace("LIMIT", "200_000"), "run",
-                           str(scenario), "--quiet", "--out", str(out), "--mcap", str(out / "f.mcap")],
-                          env=_env(), capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 1
-    assert proc.stderr == NO_SPACE
-    assert list(out.iterdir()) == []
-
-
-def test_a_disk_full_before_the_start_record_is_written_is_one_line_and_no_file(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize("limit", [1_000, 200_000], ids=["at_the_start_record", "mid_run"])
+def test_a_full_disk_prints_exactly_one_line_on_stderr_and_leaves_no_file(
+        tmp_path: Path, limit: int, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        caplog: pytest.LogCaptureFixture) -> None:
     from netswarm.record import streams
 
-    namespace: dict[str, Any] = {"LIMIT": 1_000}
-    exec(FULL_DISK.split("wrap = ")[0], namespace)  # the script's FullDisk file, failing past 1 kB
     wrap = streams.GuardedFile.__init__
-    monkeypatch.setattr(streams.GuardedFile, "__init__",
-                        lambda self, fh: wrap(self, namespace["FullDisk"](fh)))
+    monkeypatch.setattr(streams.GuardedFile, "__init__", lambda self, fh: wrap(self, _FullDisk(fh, limit)))
     scenario = tmp_path / "s.toml"
     scenario.write_text(SHORT_TOML)
     out = tmp_path / "out"
     out.mkdir()
+    caplog.set_level(logging.WARNING)  # what logging prints to stderr when nothing is configured
     assert main(["run", str(scenario), "--quiet", "--out", str(out), "--mcap", str(out / "f.mcap")]) == 1
     assert capsys.readouterr().err == NO_SPACE
+    # Outside pytest such a record reaches stderr through logging's last-resort handler: none may pass.
+    assert [r.getMessage()[:80] for r in caplog.records if r.name.startswith("foxglove")] == []
     assert list(out.iterdir()) == []
 
 
