@@ -1,11 +1,13 @@
 """Command line: ``netswarm run SCENARIO [--seed N] [--out DIR] [--mcap FILE] [--live]``, ``netswarm check
 SCENARIO``, and ``netswarm metrics FILE.mcap`` / ``netswarm info FILE.mcap`` for recorded runs,
-``netswarm sweep FILE`` and ``netswarm figures STORE_DIR``.
+``netswarm recover FILE [-o OUT]`` for a recording cut short, ``netswarm sweep FILE`` and
+``netswarm figures STORE_DIR``.
 
 Exit status: 0 success, 1 the log could not be written (e.g. full disk), 2 bad input (one line on stderr
 naming the field and the rule), 130 interrupted (Ctrl-C or SIGTERM). Results are written atomically
 (temporary file, then rename), so a failed or interrupted run never leaves a partial ``metrics.json``;
-an interrupted ``--mcap`` recording is finished and kept as ``<stem>.incomplete.mcap``.
+an interrupted ``--mcap`` recording is finished and kept as ``<stem>.incomplete.mcap``; a killed one
+leaves its hidden temporary file, which ``netswarm recover`` turns into a readable, incomplete log.
 """
 
 from __future__ import annotations
@@ -137,7 +139,8 @@ def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
         rows = rows + _OBSTACLE_ROWS
     for key, label, fmt in rows:
         v = metrics[key]
-        table.add_row(label, "n/a" if isinstance(v, float) and math.isnan(v) else fmt.format(v))
+        undefined = v is None or (isinstance(v, float) and math.isnan(v))
+        table.add_row(label, "n/a" if undefined else fmt.format(v))
     console = Console()
     console.print(table)
     sim = metrics["sim_time_s"]
@@ -227,16 +230,44 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     from netswarm.record.replay import metrics_from_log
 
     lm = metrics_from_log(args.log)
+    metrics = lm.as_dict()
     record = {"scenario": lm.metadata.get("scenario_name"), "seed": int(lm.metadata.get("seed", "0")),
-              "complete": lm.complete, "metrics": lm.metrics.as_dict()}
+              "complete": lm.complete, "metrics": metrics}
     if not lm.complete:
+        record["end_reason"] = lm.metadata.get("end_reason")
         print(f"netswarm: warning: {args.log} is marked incomplete "
               f"({lm.metadata.get('end_reason')}); metrics cover the recorded part only", file=sys.stderr)
+    if lm.unknown:
+        print(f"netswarm: warning: the log ends at {lm.recorded_until_s:.1f} s, before the run did: "
+              "arrivals, travel time and the run's end state are unknown (null)", file=sys.stderr)
     if args.json:
         print(json.dumps(_json_safe(record), indent=2, sort_keys=True))
     else:
-        _print_metrics(lm.metrics.as_dict(), f"{args.log}  (recomputed from the log, {lm.steps} steps)",
-                       0.0)
+        _print_metrics(metrics, f"{args.log}  (recomputed from the log, {lm.steps} steps)", 0.0)
+        if lm.unknown:
+            print(f"the log ends at {lm.recorded_until_s:.1f} s of simulated time, before the run's end: "
+                  "n/a marks what it cannot know")
+    return 0
+
+
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from netswarm.record.errors import LogError
+    from netswarm.record.recover import default_output, recover
+
+    out = args.output if args.output is not None else default_output(args.file)
+    if not args.file.is_file():
+        raise LogError(f"{args.file}: no such file")
+    if out.exists():
+        raise LogError(f"-o: {out} exists; remove it or name another output")
+    if not out.parent.is_dir():
+        raise LogError(f"-o: directory {out.parent} does not exist")
+    rep = recover(args.file, out)
+    lost = f"; stopped at {rep.stopped}, {rep.lost_bytes:,} bytes unread" if rep.stopped else ""
+    salvaged = f" ({rep.salvaged:,} from an unfinished chunk)" if rep.salvaged else ""
+    print(f"recovered {rep.messages:,} messages{salvaged} on {rep.channels} channels into {out}{lost}")
+    if not rep.identified:
+        print("netswarm: warning: no netswarm.start record (not a netswarm run, or written by an older "
+              "netswarm): netswarm info/metrics will not read it", file=sys.stderr)
     return 0
 
 
@@ -301,6 +332,11 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="summarise an MCAP log: topics, counts, duration, scenario")
     i.add_argument("log", type=Path)
     i.set_defaults(func=_cmd_info)
+    rc = sub.add_parser("recover", help="make a recording cut short (killed run's .tmp file) readable")
+    rc.add_argument("file", type=Path, help="the interrupted temporary file or a truncated MCAP")
+    rc.add_argument("-o", "--output", type=Path, default=None, metavar="OUT",
+                    help="where to write (default: <name>.recovered.mcap beside FILE)")
+    rc.set_defaults(func=_cmd_recover)
     c = sub.add_parser("check", help="validate a scenario file")
     c.add_argument("scenario", type=Path)
     c.set_defaults(func=_cmd_check)

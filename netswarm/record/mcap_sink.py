@@ -12,12 +12,17 @@ Topics. ``/robots/state`` (netswarm.RobotStates), ``/radio/packets`` (netswarm.P
 ``/tf`` (foxglove.FrameTransform ``world`` -> ``swarm``, the swarm's centroid) and the
 ``foxglove.SceneUpdate`` topics of :mod:`netswarm.record.scene`, at ``scene_rate_hz`` of sim time.
 
-The file. It is written under a temporary name in the target directory and renamed into place when the
-run finishes. If the run raises or is interrupted, the file is finished (so it stays a valid MCAP), its
-metadata says ``complete = false`` with the reason, and it is kept as ``<stem>.incomplete.mcap`` next
-to the target, so the target name only ever holds a complete run. If the disk fills or a write fails,
-the temporary file is removed and :class:`RecordingError` is raised. Nothing accumulates per event in
-memory: buffers hold one control step.
+The file. Its first record after the header is the ``netswarm.start`` metadata (what identifies the run:
+scenario, seed, version, command, epoch), flushed to disk at once; the ``netswarm`` metadata written at
+close repeats it and adds how the run ended. It is written under a temporary name in the target
+directory and renamed into place when the run finishes. If the run raises or is interrupted, the file is
+finished (so it stays a valid MCAP), its metadata says ``complete = false`` with the reason, and it is
+kept as ``<stem>.incomplete.mcap`` next to the target, so the target name only ever holds a complete run;
+SIGINT and SIGTERM arriving while the file is finished are held until it is. A process killed outright
+leaves the temporary file, which :mod:`netswarm.record.recover` makes readable. If the disk fills or a
+write fails, the temporary file is removed and :class:`RecordingError` is raised, and the SDK's own log
+record of the failure is dropped, so the one-line error is all a user sees. Nothing accumulates per
+event in memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
 (foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.
@@ -27,11 +32,15 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -55,12 +64,14 @@ from netswarm.record.pbwire import enc_bool, enc_double, enc_packed, enc_varint_
 from netswarm.record.recorder import StepSnapshot
 from netswarm.record.scene import SceneEncoder
 from netswarm.record.schemas import (
+    CLOSE_RECORD,
     LOSS_REASONS,
     ROBOT_ROWS,
     ROBOT_STATES_CONNECTED,
     ROBOT_STATES_T,
     ROBOT_STATES_TRAVELLING,
     SCHEMA_DATA,
+    START_RECORD,
     TABLE_AGE_MAX,
     TABLE_AGE_MEAN,
     TABLE_COLUMNS,
@@ -118,22 +129,26 @@ class McapRecorder:
         self.live = live
         self.ctx = foxglove.Context()
         self._tmp: Path | None = None
+        self._quiet: _SdkWriteFailureFilter | None = None
         self._file: GuardedFile | None = None
         self._writer: Any = None
         self._server: Any = None
         self.final_path: Path | None = None
         self._closed = False
-        if self.target is not None:
-            self._open_file(self.target)
-        self._channels()
-        if live is not None:
-            try:
-                self._server = foxglove.start_server(name="netswarm", host=live.host, port=live.port,
-                                                     context=self.ctx)
-            except RuntimeError as err:  # address in use, unknown host, ...
-                self.abandon()
-                raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({err})",
-                                     True) from None
+        try:
+            if self.target is not None:
+                self._open_file(self.target)
+            self._channels()
+            if live is not None:
+                try:
+                    self._server = foxglove.start_server(name="netswarm", host=live.host, port=live.port,
+                                                         context=self.ctx)
+                except RuntimeError as err:  # address in use, unknown host, ...
+                    raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({err})",
+                                         True) from None
+        except BaseException:  # nothing is left behind by a recorder that never started (Ctrl-C too)
+            self.abandon()
+            raise
         self._packets = PacketLog()
         self._rows = ROBOT_ROWS.empty(self.n)
         self._rows["id"] = np.arange(self.n)
@@ -169,11 +184,23 @@ class McapRecorder:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         self._file = GuardedFile(os.fdopen(fd, "wb"))
+        self._quiet = _SdkWriteFailureFilter(self._file)
+        logging.getLogger(_SDK_LOGGER).addFilter(self._quiet)
         # zstd level 1 on one worker thread: at N = 1000 compression is most of the logging cost, and
         # this pair measured 15x -> 28x real time against level 3 in-thread, for ~9 % larger files.
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="", compression_level=1,
                                    compression_threads=1)
         self._writer = foxglove.open_mcap(self._file, context=self.ctx, writer_options=options)
+        # What identifies the run goes first and straight to disk: a file cut short by a crash still
+        # names its scenario, seed and version once recovered (``netswarm recover``).
+        try:
+            self._writer.write_metadata(START_RECORD, self.identification())
+            self._writer.flush()
+        except (OSError, RuntimeError) as err:
+            cause: BaseException = self._file.error or err
+            self.abandon()
+            raise RecordingError(f"--mcap: write failed ({getattr(cause, 'strerror', None) or cause})",
+                                 bad_input=False) from None
 
     def _channels(self) -> None:
         ctx = self.ctx
@@ -393,12 +420,16 @@ class McapRecorder:
             time.sleep(ahead)
 
     # -------------------------------------------------------------------------------- closing
-    def metadata(self, complete: bool, reason: str) -> dict[str, str]:
+    def identification(self) -> dict[str, str]:
+        """What identifies the run, known before it starts: the ``netswarm.start`` record's contents.
+
+        Written first, right after the file header, so that a file cut short by a crash (and
+        recovered) still says which scenario, seed and version it records and where its time starts.
+        No wall-clock time: equal runs give equal bytes.
+        """
         sc = self.scenario
         return {
             "schema_version": SCHEMA_VERSION,
-            "complete": "true" if complete else "false",
-            "end_reason": reason,
             "scenario_name": sc.name,
             "scenario_toml": scenario_toml(sc),
             "scenario_json": json.dumps(sc.model_dump(mode="json"), sort_keys=True),
@@ -406,25 +437,45 @@ class McapRecorder:
             "version": __version__,
             "command": json.dumps(self.command),
             "epoch_ns": str(EPOCH_NS),
+            "start_ns": str(EPOCH_NS),  # log time of the run's start, t = 0 s
             "time_unit": "log_time = epoch_ns + round(t_s * 1e9)",
             "scene_rate_hz": repr(self.scene_rate_hz),
-            "pair_radius_m": repr(self.pair_radius_m),
             "loss_reasons": json.dumps(list(LOSS_REASONS)),
-            "metrics_json": json.dumps(json_safe(self.end_metrics)) if self.end_metrics else "",
         }
+
+    def metadata(self, complete: bool, reason: str) -> dict[str, str]:
+        """The closing ``netswarm`` record: the identification, how the run ended, and its metrics."""
+        meta = self.identification()
+        del meta["start_ns"]  # the closing record keeps exactly the keys it always had
+        meta.update({
+            "complete": "true" if complete else "false",
+            "end_reason": reason,
+            "pair_radius_m": repr(self.pair_radius_m),
+            "metrics_json": json.dumps(json_safe(self.end_metrics)) if self.end_metrics else "",
+        })
+        return meta
 
     def close(self, *, complete: bool, reason: str = "finished") -> Path | None:
         """Finish the file (valid either way) and move it to its final name; returns that name."""
         if self._closed:
             return self.final_path
         self._closed = True
+        try:
+            # Ctrl-C or SIGTERM while the file is being finished waits until it is: the file ends up
+            # whole under its final name, then the signal acts as it would have.
+            with _signals_deferred():
+                return self._finish(complete, reason)
+        finally:
+            self._unquiet()
+
+    def _finish(self, complete: bool, reason: str) -> Path | None:
         if self._server is not None:
             self._server.stop()
         if self._writer is None or self._tmp is None or self.target is None:
             return None
         failed: BaseException | None = None
         try:
-            self._writer.write_metadata("netswarm", self.metadata(complete, reason))
+            self._writer.write_metadata(CLOSE_RECORD, self.metadata(complete, reason))
             self._writer.close()
             assert self._file is not None
             self._file.fh.close()
@@ -453,6 +504,12 @@ class McapRecorder:
                 self._file.fh.close()
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
+        self._unquiet()
+
+    def _unquiet(self) -> None:
+        if self._quiet is not None:
+            logging.getLogger(_SDK_LOGGER).removeFilter(self._quiet)
+            self._quiet = None
 
     def __enter__(self) -> McapRecorder:
         return self
@@ -468,6 +525,43 @@ class McapRecorder:
             # The original exception is the one to report, not a failure to finish the file.
             with contextlib.suppress(RecordingError):
                 self.close(complete=False, reason=reason)
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM (main thread only) for the block; deliver them, in order, after it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    saved: dict[int, Any] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if handler is not None:  # None: a handler not installed from Python, left alone
+            saved[sig] = handler
+            signal.signal(sig, lambda signum, frame: pending.append(signum))
+    try:
+        yield
+    finally:
+        for held, handler in saved.items():
+            signal.signal(held, handler)
+        for signum in pending:
+            signal.raise_signal(signum)
+
+
+# foxglove-sdk reports a failed write of a message through Python logging (this logger, WARNING, with the
+# Python traceback embedded) before the recorder stops the run with its own one-line error. The filter
+# drops exactly those records, and only once its recorder's file has failed; every other record passes.
+_SDK_LOGGER = "foxglove.log_sink_set"
+
+
+class _SdkWriteFailureFilter(logging.Filter):
+    def __init__(self, file: GuardedFile) -> None:
+        super().__init__()
+        self.file = file
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return self.file.error is None or "McapError(Io(" not in record.getMessage()
 
 
 _SUMMARY_SCHEMA: dict[str, Any] = {
