@@ -197,6 +197,14 @@ def shapes(draw: st.DrawFn) -> Shape:
     return Box(centre, np.array([draw(size), draw(size), draw(size)]), draw(st.floats(-3.2, 3.2)))
 
 
+def test_normal_is_unit_a_hair_from_a_spheres_centre_or_a_cylinders_axis() -> None:
+    # hypothesis found it: 8e-160 m from the centre the offset's squared length is subnormal.
+    for shape in (Sphere(np.array([0.0, 0.0, 0.0]), 10.0), Cylinder(np.array([0.0, 0.0, 0.0]), 10.0)):
+        for off in (8e-160, 1e-300, 1e-12):
+            _, n = _q(shape, (off, 0.0, off))
+            assert np.linalg.norm(n) == pytest.approx(1.0, rel=1e-12)
+
+
 @settings(max_examples=200, deadline=None)
 @given(shape=shapes(), p=points3)
 def test_normal_is_unit_and_stepping_back_lands_on_the_surface(shape, p):

@@ -57,6 +57,9 @@ IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 _X = np.array([1.0, 0.0, 0.0])
+_AT_AXIS_M = 1e-9
+"""Closer than this to a sphere's centre or a cylinder's axis the direction away from it is rounding noise
+(its squared length can be subnormal, so the normalised vector is not unit): take the fixed normal ``_X``."""
 
 
 def _rows(points: FloatArray) -> FloatArray:
@@ -107,7 +110,8 @@ class Sphere:
         """(signed distance (N,), outward unit normal (N, 3))."""
         v = _rows(points) - self.centre
         r = _norm(v)
-        normal = np.where((r > 0.0)[:, None], v / np.where(r > 0.0, r, 1.0)[:, None], _X)
+        away = r > _AT_AXIS_M
+        normal = np.where(away[:, None], v / np.where(away, r, 1.0)[:, None], _X)
         return r - self.radius_m, normal
 
     def line_interval(self, origin: FloatArray, direction: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -132,7 +136,8 @@ class Cylinder:
         dxy = p[:, :2] - self.centre[:2]
         rho = np.sqrt(np.einsum("ij,ij->i", dxy, dxy))
         radial = np.zeros_like(p)
-        radial[:, :2] = np.where((rho > 0.0)[:, None], dxy / np.where(rho > 0.0, rho, 1.0)[:, None], _X[:2])
+        away = rho > _AT_AXIS_M
+        radial[:, :2] = np.where(away[:, None], dxy / np.where(away, rho, 1.0)[:, None], _X[:2])
         d_r = rho - self.radius_m
         below, above = self.z_min_m - p[:, 2], p[:, 2] - self.z_max_m
         d_z = np.maximum(below, above)  # -inf for an infinite cylinder: the caps never matter
