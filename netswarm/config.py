@@ -19,7 +19,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from netswarm.faults_config import (
     FailureConfig,
@@ -32,9 +32,20 @@ from netswarm.faults_config import (
     UniformGpsError,
 )
 from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
-from netswarm.schema import NonNegativeFloat, PositiveFloat, Probability, Vector3, _Frozen
+from netswarm.schema import (
+    Bool,
+    Float,
+    Int,
+    NonNegativeFloat,
+    PositiveFloat,
+    Probability,
+    Seed,
+    Vector3,
+    _Frozen,
+)
 
 __all__ = [
+    "MIN_PERIOD_S",
     "PROFILES",
     "AdaptiveConfig",
     "AttractionLaw",
@@ -79,6 +90,10 @@ class ScenarioError(ValueError):
     """A scenario that cannot be run; ``str()`` is one line naming the field and the rule."""
 
 
+# The fastest control loop and HELLO rate a scenario may ask for (1 kHz). Faster cannot be meant for a
+# radio-networked swarm moving at metres per second, and a run would take hours for seconds of travel.
+MIN_PERIOD_S = 1e-3
+Period = Annotated[Float, Field(ge=MIN_PERIOD_S)]
 
 
 # --------------------------------------------------------------------------------------------- radio
@@ -180,7 +195,7 @@ class RadioConfig(_Frozen):
 
     channel: Channel = Channel.HELLO
     range_m: PositiveFloat = 300.0
-    hello_period_s: PositiveFloat = 1.0
+    hello_period_s: Period = 1.0
     hello_jitter_s: NonNegativeFloat = 0.05
     neighbour_timeout_s: PositiveFloat = 3.5
     loss: tuple[LossConfig, ...] = ()
@@ -223,7 +238,7 @@ class PathConfig(_Frozen):
     direction: Vector3 = (1.0, 0.0, 0.0)
     waypoints: tuple[Vector3, ...] = ()
     waypoint_spacing_m: PositiveFloat = 200.0
-    arc_deg: float = Field(default=180.0, gt=0.0, le=360.0)
+    arc_deg: Annotated[Float, Field(gt=0.0, le=360.0)] = 180.0
 
     @model_validator(mode="after")
     def _shape(self) -> PathConfig:
@@ -272,13 +287,13 @@ class MotionConfig(_Frozen):
 
     desired_distance_m: PositiveFloat = 260.0
     v_max_mps: PositiveFloat = 20.0
-    control_period_s: PositiveFloat = 0.5
+    control_period_s: Period = 0.5
     repulsion_m3: PositiveFloat = 2.0e7
     attraction: AttractionLaw = AttractionLaw.SPRING
     spring_gain: PositiveFloat | None = None
     force_scale_m: PositiveFloat = 40.0
     guidance_cap_m: PositiveFloat | None = 100.0
-    lateral_gain: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
+    lateral_gain: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.05
     waypoint_rule: WaypointRule = WaypointRule.PASSED
     waypoint_radius_m: PositiveFloat = 60.0
     arrival_radius_m: PositiveFloat = 30.0
@@ -301,7 +316,7 @@ class StableRule(StrEnum):
 class AdaptiveConfig(_Frozen):
     """The self-adaptive mechanism of Table II (ratios alpha_A/alpha_R and beta_G/beta_T)."""
 
-    enabled: bool = True
+    enabled: Bool = True
     stable_rule: StableRule = StableRule.DESIRED
     th1_m: NonNegativeFloat = 10.0
     th2_m: NonNegativeFloat = 10.0
@@ -334,10 +349,17 @@ class SwarmConfig(_Frozen):
     (default Rd) around S: already biconnected and at rest, for large-swarm experiments.
     """
 
-    n_robots: Annotated[int, Field(ge=1)] = 20
+    n_robots: Annotated[Int, Field(ge=1)] = 20
     dimensions: Literal[2, 3] = 2
     deployment: Literal["random", "lattice"] = "random"
     deploy_spacing_m: PositiveFloat | None = None
+
+    @field_validator("dimensions", mode="before")
+    @classmethod
+    def _integer_dimensions(cls, value: Any) -> Any:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ValueError(f"must be the integer 2 or 3, not {_spelled(value)}")
+        return value
 
 
 class Strategy(StrEnum):
@@ -376,12 +398,12 @@ class LeaderConfig(_Frozen):
     """
 
     strategy: Strategy = Strategy.LEADERLESS
-    leader_id: Annotated[int, Field(ge=0)] | None = None
+    leader_id: Annotated[Int, Field(ge=0)] | None = None
     choice: Literal["centre", "front"] = "centre"
     hop_rule: HopRule = HopRule.ROBUST
     leader_timeout_s: PositiveFloat = 6.0
     epoch_window_s: PositiveFloat = 8.0
-    max_hop_index: Annotated[int, Field(ge=1)] | None = None
+    max_hop_index: Annotated[Int, Field(ge=1)] | None = None
     leader_attraction: Literal["all", "lower"] = "all"
 
 
@@ -393,8 +415,14 @@ class RunConfig(_Frozen):
     max_time_s: PositiveFloat = 3_600.0
     init_max_s: NonNegativeFloat = 120.0
     init_min_s: NonNegativeFloat = 3.0
-    init_repair: bool = True
-    init_repair_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.5
+    init_repair: Bool = True
+    init_repair_fraction: Annotated[Float, Field(gt=0.0, lt=1.0)] = 0.5
+
+    @model_validator(mode="after")
+    def _init_window(self) -> RunConfig:
+        if self.init_min_s > self.init_max_s:
+            raise ValueError(f"init_min_s: must not exceed init_max_s ({self.init_max_s})")
+        return self
 
 
 class Profile(StrEnum):
@@ -445,7 +473,7 @@ class Scenario(_Frozen):
     # Names become file names (``<name>-seed<seed>.json``): no path separators, no leading dot.
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", max_length=120)] = "unnamed"
     description: str = ""
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Seed = 0
     profile: Profile = Profile.FIDELITY
     swarm: SwarmConfig = SwarmConfig()
     path: PathConfig = PathConfig()
@@ -489,16 +517,33 @@ class Scenario(_Frozen):
             raise ValueError(
                 f"motion.desired_distance_m: must not exceed radio.range_m ({self.radio.range_m})"
             )
+        if self.motion.control_period_s > self.run.max_time_s:
+            raise ValueError(
+                f"motion.control_period_s: must not exceed run.max_time_s ({self.run.max_time_s})")
+        n = self.swarm.n_robots
+        # A random failure never takes the leader: with one, N - 1 robots can fail.
+        can_fail = n - (0 if self.leader.strategy is Strategy.LEADERLESS else 1)
+        listed: set[int] = set()
+        drawn = 0
         for k, failure in enumerate(self.faults.failures):
-            bad = [r for r in failure.robots if r >= self.swarm.n_robots]
+            bad = [r for r in failure.robots if r >= n]
             if bad:
-                raise ValueError(f"faults.failures.{k}.robots: ids must be < swarm.n_robots "
-                                 f"({self.swarm.n_robots}), got {bad}")
+                raise ValueError(f"faults.failures.{k}.robots: ids must be < swarm.n_robots ({n}), got {bad}")
+            listed.update(failure.robots)
+            drawn += failure.count
+            if failure.count and len(listed) + drawn > can_fail:
+                raise ValueError(f"faults.failures.{k}.count: the failures up to here take "
+                                 f"{len(listed) + drawn} robots, more than the {can_fail} that can fail "
+                                 f"(swarm.n_robots = {n}{', less the leader' if can_fail < n else ''})")
         if self.obstacles.shapes:
             from netswarm.geometry.paths import build_path  # geometry imports config: import on use
 
             check_obstacles(self.obstacles.shapes, self.path.source, self.deployment_radius_m(),
                             destination=tuple(build_path(self.path).destination))
+        spacing = self.swarm.deploy_spacing_m
+        if spacing is not None and spacing > self.radio.range_m:
+            # Robots further apart than Rc on average cannot form the biconnected network travel starts from.
+            raise ValueError(f"swarm.deploy_spacing_m: must not exceed radio.range_m ({self.radio.range_m})")
         if self.leader.leader_id is not None and self.leader.leader_id >= self.swarm.n_robots:
             raise ValueError(
                 f"leader.leader_id: must be < swarm.n_robots ({self.swarm.n_robots})")
@@ -526,10 +571,30 @@ class Scenario(_Frozen):
         return parse_scenario(data)
 
 
+def _spelled(value: Any) -> str:
+    """How a wrongly typed input reads in an error: ``the string '5'``, ``the boolean true``."""
+    if isinstance(value, bool):
+        return f"the boolean {str(value).lower()}"
+    if isinstance(value, str):
+        return f"the string {value[:40]!r}"
+    if isinstance(value, float):
+        return f"the float {value!r}"
+    if isinstance(value, int):
+        return f"the integer {value}" if abs(value) < 10**30 else "an integer of over 30 digits"
+    return f"a {type(value).__name__}"
+
+
+# Pydantic's wording for a value of the wrong type, replaced by what the field needs and what it got.
+_TYPE_RULES = {"int_type": "an integer", "int_from_float": "an integer", "float_type": "a number",
+               "bool_type": "true or false", "string_type": "a string"}
+
+
 def _format_error(err: ValidationError) -> str:
     first = err.errors()[0]
     loc = ".".join(str(part) for part in first["loc"])
     msg = first["msg"]
+    if first["type"] in _TYPE_RULES:
+        return f"{loc or '<scenario>'}: must be {_TYPE_RULES[first['type']]}, not {_spelled(first['input'])}"
     if msg.startswith("Value error, "):
         msg = msg.removeprefix("Value error, ")
         # A model validator names the field itself ("field: rule"); prefix the enclosing table.
@@ -558,6 +623,9 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         raise ScenarioError(f"{p}: cannot read {what} ({err.strerror})") from None
     except UnicodeDecodeError:
         raise ScenarioError(f"{p}: not a UTF-8 text file") from None
+    if text.startswith("\ufeff"):
+        # TOML has no byte-order mark; tomllib would only say "Invalid statement (line 1, column 1)".
+        raise ScenarioError(f"{p}: starts with a UTF-8 byte-order mark (BOM); save it as UTF-8 without one")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -565,5 +633,10 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a TOML scenario file."""
-    return parse_scenario(read_toml(path, "scenario"))
+    """Read and validate a TOML scenario file; an empty (or comment-only) file is refused, not run as
+    every default under the name "unnamed"."""
+    data = read_toml(path, "scenario")
+    if not data:
+        raise ScenarioError(f"{path}: empty scenario (no keys or tables; every field has a default, "
+                            "but a run is named and described by its file)")
+    return parse_scenario(data)

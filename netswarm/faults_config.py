@@ -27,7 +27,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from netswarm.schema import NonNegativeFloat, PositiveFloat, Probability, Vector3, _Frozen
+from netswarm.schema import Float, Int, NonNegativeFloat, PositiveFloat, Probability, Vector3, _Frozen
 
 __all__ = [
     "FailureConfig",
@@ -70,8 +70,8 @@ class FailureConfig(_Frozen):
     receives."""
 
     at_s: NonNegativeFloat
-    robots: tuple[Annotated[int, Field(ge=0)], ...] = ()
-    count: Annotated[int, Field(ge=0)] = 0
+    robots: tuple[Annotated[Int, Field(ge=0)], ...] = ()
+    count: Annotated[Int, Field(ge=0)] = 0
 
     @model_validator(mode="after")
     def _which(self) -> FailureConfig:
@@ -121,4 +121,4 @@ class FaultsConfig(_Frozen):
     failures: tuple[FailureConfig, ...] = ()
     loss_bursts: tuple[LossBurstConfig, ...] = ()
     jammed: tuple[JammedRegionConfig, ...] = ()
-    clock_drift_ppm: Annotated[float, Field(ge=0.0, lt=1e6)] = 0.0
+    clock_drift_ppm: Annotated[Float, Field(ge=0.0, lt=1e6)] = 0.0

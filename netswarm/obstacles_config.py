@@ -26,7 +26,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from netswarm.geometry.obstacles import shape_from_config
-from netswarm.schema import NonNegativeFloat, PositiveFloat, Vector3, _Frozen
+from netswarm.schema import Float, NonNegativeFloat, PositiveFloat, Vector3, _Frozen
 
 __all__ = [
     "BoxObstacle",
@@ -53,8 +53,8 @@ class CylinderObstacle(_Frozen):
     kind: Literal["cylinder"] = "cylinder"
     centre: Vector3
     radius_m: PositiveFloat
-    z_min_m: float | None = None
-    z_max_m: float | None = None
+    z_min_m: Float | None = None
+    z_max_m: Float | None = None
 
     @model_validator(mode="after")
     def _caps(self) -> CylinderObstacle:
@@ -69,7 +69,7 @@ class BoxObstacle(_Frozen):
     kind: Literal["box"] = "box"
     centre: Vector3
     size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
-    yaw_deg: float = 0.0
+    yaw_deg: Float = 0.0
 
 
 ObstacleConfig = Annotated[SphereObstacle | CylinderObstacle | BoxObstacle, Field(discriminator="kind")]
