@@ -11,15 +11,15 @@ an interrupted ``--mcap`` recording is finished and kept as ``<stem>.incomplete.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import signal
 import sys
-import tempfile
 import threading
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from netswarm import __version__
 from netswarm.config import Scenario, ScenarioError, load_scenario
@@ -40,17 +40,20 @@ def _json_safe(value: Any) -> Any:
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory and an atomic rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(_json_safe(data), fh, indent=2, sort_keys=True)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``data`` to ``path`` via a temporary file in the same directory and an atomic rename.
+
+    The directory is created if it is missing, but not its parent (the output rule of
+    :mod:`netswarm.outputs`, checked before the run)."""
+    from netswarm.outputs import write_atomic
+
+    with contextlib.suppress(FileExistsError):
+        path.parent.mkdir()
+
+    def write(fh: IO[str]) -> None:
+        json.dump(_json_safe(data), fh, indent=2, sort_keys=True)
+        fh.write("\n")
+
+    write_atomic(path, write)
 
 
 _TABLE_ROWS: list[tuple[str, str, str]] = [
@@ -149,27 +152,57 @@ def _print_metrics(metrics: dict[str, Any], title: str, wall_s: float) -> None:
     console.print(f"simulated {sim:.0f} s in {wall_s:.2f} s wall ({rtf:.0f}x real time){note}")
 
 
+def _check_run_options(args: argparse.Namespace) -> None:
+    """The flags of ``run`` that are not paths: one-line errors before anything is read or written."""
+    from netswarm.schema import SEED_MAX
+
+    if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
+        raise ScenarioError("--seed: must be in 0..2**63-1 (a store's integer range)")
+    if not (math.isfinite(args.scene_rate) and args.scene_rate >= 0.0):
+        raise ScenarioError(f"--scene-rate: must be a finite number >= 0 (0: no scene), "
+                            f"got {args.scene_rate}")
+    if not (math.isfinite(args.speed) and args.speed >= 0.0):
+        raise ScenarioError(f"--speed: must be a finite number >= 0 (0: unpaced), got {args.speed}")
+    if not 0 <= args.port <= 65535:
+        raise ScenarioError(f"--port: must be in 0..65535 (0: any free port), got {args.port}")
+
+
+def _progress(scenario: Scenario) -> tuple[Any, Any]:
+    """A transient rich bar with the time left (simulated seconds against ``run.max_time_s``, the most a
+    run can take), and the ``sim.run`` progress hook that feeds it; (None, None) when stderr is not a
+    terminal."""
+    if not sys.stderr.isatty():
+        return None, None
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    ctx = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                   TextColumn("{task.completed:.0f}/{task.total:.0f} sim s"), TimeElapsedColumn(),
+                   TextColumn("at most"), TimeRemainingColumn(), transient=True,
+                   console=Console(stderr=True))
+    task = ctx.add_task(scenario.name, total=scenario.run.max_time_s)
+
+    def progress_cb(now: float, total: float) -> None:
+        ctx.update(task, completed=now)
+
+    return ctx, progress_cb
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    from netswarm.budget import check_runnable
+    from netswarm.outputs import check_output_dir, check_output_file
     from netswarm.sim import describe, run
 
+    _check_run_options(args)
     scenario = load_scenario(args.scenario)
+    check_runnable(scenario)
     seed = scenario.seed if args.seed is None else args.seed
     out_dir = Path(args.out)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ScenarioError(f"--out: {out_dir} exists and is not a directory")
-    progress_cb = None
-    progress_ctx = None
-    if not args.quiet and sys.stderr.isatty():
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-        progress_ctx = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                                TextColumn("{task.completed:.0f}/{task.total:.0f} sim s"),
-                                TimeElapsedColumn(), transient=True)
-        task = progress_ctx.add_task(scenario.name, total=scenario.run.max_time_s)
-
-        def progress_cb(now: float, total: float) -> None:
-            progress_ctx.update(task, completed=now)
-
+    # Every output place is checked before the run: a bad one costs nothing and writes nothing.
+    check_output_dir(out_dir, "--out")
+    if args.mcap is not None:
+        check_output_file(args.mcap, "--mcap")
+    progress_ctx, progress_cb = (None, None) if args.quiet else _progress(scenario)
     recorder = _build_recorder(args, scenario, seed)
     if recorder is not None:
         try:
@@ -210,8 +243,6 @@ def _build_recorder(args: argparse.Namespace, scenario: Scenario, seed: int) -> 
         return None
     from netswarm.record.mcap_sink import LiveOptions, McapRecorder
 
-    if args.scene_rate < 0:
-        raise ScenarioError("--scene-rate: must be >= 0")
     live = None
     if args.live:
         live = LiveOptions(host=args.host, port=args.port, speed=args.speed)
@@ -248,8 +279,12 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from netswarm.budget import check_runnable
+
     scenario: Scenario = load_scenario(args.scenario)
-    print(f"{args.scenario}: ok ({scenario.name}, N={scenario.swarm.n_robots}, path={scenario.path.kind})")
+    est = check_runnable(scenario)
+    print(f"{args.scenario}: ok ({scenario.name}, N={scenario.swarm.n_robots}, path={scenario.path.kind}; "
+          f"at most ~{est.memory_bytes / 2**20:,.0f} MiB and ~{est.events:.2g} events)")
     return 0
 
 
@@ -320,9 +355,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "seed", None) is not None and args.seed < 0:
-        print("netswarm: error: --seed: must be >= 0", file=sys.stderr)
-        return EXIT_BAD_INPUT
     from netswarm.record.errors import LogError, RecordingError
 
     # SIGTERM ends a run the way Ctrl-C does, so an MCAP recording is finished and kept.

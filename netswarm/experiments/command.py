@@ -25,6 +25,7 @@ import argparse
 import contextlib
 import math
 import os
+import re
 import sqlite3
 import sys
 import time
@@ -32,12 +33,14 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from netswarm.budget import check_runnable
 from netswarm.config import ScenarioError
 from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
 from netswarm.experiments.store import Store, StoreError, export_csv
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
+from netswarm.outputs import check_output_dir, check_output_file
 
-__all__ = ["add_arguments", "sweep_command"]
+__all__ = ["add_arguments", "check_scheduler", "sweep_command"]
 
 EXIT_WRITE_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -86,6 +89,16 @@ def sweep_command(args: argparse.Namespace) -> int:
         return EXIT_WRITE_FAILED
 
 
+_SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse a ``--scheduler`` that is not ``tcp://HOST:PORT`` (or ``tls://``) with a port in 1..65535."""
+    m = _SCHEDULER.match(address)
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ScenarioError(f"--scheduler: must be tcp://HOST:PORT (port 1..65535), got {address!r}")
+
+
 def _export(args: argparse.Namespace) -> int:
     name = None
     store_path = args.store
@@ -94,6 +107,7 @@ def _export(args: argparse.Namespace) -> int:
         store_path = store_path or Path("out") / f"{name}.sqlite"
     if store_path is None:
         raise ScenarioError("--store: give the store to export (or the sweep file)")
+    check_output_file(args.export, "--export")
     n = export_csv(store_path, args.export, sweep=name)
     if not args.quiet:
         print(f"{n} runs written to {args.export}")
@@ -107,13 +121,19 @@ def _run(args: argparse.Namespace) -> int:
         raise ScenarioError("--workers: must be >= 1")
     if args.workers is not None and args.scheduler is not None:
         raise ScenarioError("--workers: only for the local cluster, not with --scheduler")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
     sweep = load_sweep(args.sweep)
-    specs = expand(sweep)  # validates every point before the store or the cluster is touched
+    # Validates every point, and that this machine can run it, before the store or the cluster is touched.
+    specs = expand(sweep, check=check_runnable)
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
     keys = {s.key for s in specs}
     already = 0
-    if store_path.exists() and not store_path.is_file():
-        raise StoreError(f"--store: {store_path} exists and is not a file")
+    if args.store is None and not store_path.parent.is_dir():
+        # The default place, out/, is created (one level) like run's --out; a given --store's is not.
+        check_output_dir(store_path.parent, "--store (default out/<name>.sqlite)")
+    else:
+        check_output_file(store_path, "--store")
     if store_path.is_file():
         with Store(store_path) as peek:
             if args.prune:
@@ -130,6 +150,7 @@ def _run(args: argparse.Namespace) -> int:
             raise StoreError(f"--reuse: {other}: no such store")
     t0 = time.perf_counter()
     if args.reuse and already < len(specs):
+        _make_default_dir(args, store_path)
         with Store(store_path) as store:
             copied = _reuse(specs, store, args.reuse)
         already += copied
@@ -146,6 +167,7 @@ def _run(args: argparse.Namespace) -> int:
             # Connect (or start the local cluster) before creating the store: a bad --scheduler
             # writes nothing.
             client = stack.enter_context(connect(args.scheduler, args.workers))
+        _make_default_dir(args, store_path)
         store = stack.enter_context(Store(store_path))
         store.put_sweep(sweep.name, {"file": str(args.sweep), "base": sweep.base.model_dump(mode="json"),
                                      "grid": sweep.grid, "points": list(sweep.points),
@@ -161,6 +183,13 @@ def _run(args: argparse.Namespace) -> int:
         if not args.quiet:
             _summary(report, specs, store, store_path, time.perf_counter() - t0)
     return 0
+
+
+def _make_default_dir(args: argparse.Namespace, store_path: Path) -> None:
+    """Create the default store's directory, out/ (one level, checked before): a given --store's never."""
+    if args.store is None:
+        with contextlib.suppress(FileExistsError):
+            store_path.parent.mkdir()
 
 
 def _reuse(specs: list[RunSpec], store: Store, others: list[Path]) -> int:

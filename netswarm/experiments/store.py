@@ -96,13 +96,15 @@ def _db_value(value: Any) -> Any:
 
 
 class Store:
-    """An open results store; creates the file, its directory and its schema as needed."""
+    """An open results store; creates the file and its schema as needed, never its directory (the output
+    rule of :mod:`netswarm.outputs`)."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_file():
             raise StoreError(f"{self.path}: not a file")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if not self.path.parent.is_dir():
+            raise StoreError(f"{self.path}: directory {self.path.parent} does not exist (it is not created)")
         try:
             self._db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
             self._db.execute("PRAGMA busy_timeout = 30000")
@@ -287,10 +289,9 @@ def _csv_cell(value: Any) -> Any:
 def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | None = None) -> int:
     """Write every run (any status) as one CSV line, overrides flattened into ``param.<key>`` columns.
 
-    Returns the number of runs written. The file is replaced atomically.
+    Returns the number of runs written. The file is replaced atomically, in a directory that must exist.
     """
-    import os
-    import tempfile
+    from netswarm.outputs import write_atomic
 
     st, owned = _open_existing(store)
     try:
@@ -303,18 +304,13 @@ def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | No
     header = (["run_key", "sweep", "point_index", "point_id", "seed"] + [f"param.{k}" for k in params]
               + ["status", "error"] + metric_names
               + ["wall_time_s", "events", "version", "attempts", "finished_at"])
-    path = Path(target)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            for r in rows:
-                flat = {**r, **{f"param.{k}": v for k, v in r["params"].items()}}
-                w.writerow([_csv_cell(flat.get(c)) for c in header])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    def write(fh: typing.IO[str]) -> None:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            flat = {**r, **{f"param.{k}": v for k, v in r["params"].items()}}
+            w.writerow([_csv_cell(flat.get(c)) for c in header])
+
+    write_atomic(Path(target), write, newline="")
     return len(rows)

@@ -35,7 +35,7 @@ import hashlib
 import itertools
 import json
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -43,19 +43,27 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from netswarm.config import Scenario, ScenarioError, load_scenario, parse_scenario, read_toml
+from netswarm.schema import SEED_MAX
 
 __all__ = [
+    "MAX_RUNS",
+    "MAX_SEEDS",
     "RunSpec",
     "Sweep",
     "SweepFile",
     "canonical_json",
     "expand",
     "load_sweep",
+    "n_runs",
     "parse_sweep",
     "run_fingerprint",
 ]
 
 _NAME = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$"
+
+# A sweep is expanded in memory and each run is a row of the store: bound both before anything is built.
+MAX_SEEDS = 100_000
+MAX_RUNS = 1_000_000
 
 
 def canonical_json(value: Any) -> str:
@@ -158,15 +166,17 @@ class SweepFile(BaseModel):
     @field_validator("seeds", mode="before")
     @classmethod
     def _seeds(cls, value: Any) -> Any:
-        rule = "must be a count k >= 1 (seeds 1..k) or a non-empty list of distinct integers >= 0"
+        rule = (f"must be a count k in 1..{MAX_SEEDS:,} (seeds 1..k) or a list of at most {MAX_SEEDS:,} "
+                f"distinct integers in 0..2**63-1")
         if isinstance(value, bool):
             raise ValueError(rule)
         if isinstance(value, int):
-            if value < 1:
+            if not 1 <= value <= MAX_SEEDS:
                 raise ValueError(rule)
             return tuple(range(1, value + 1))
-        if (not isinstance(value, list | tuple) or not value
-                or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+        if (not isinstance(value, list | tuple) or not value or len(value) > MAX_SEEDS
+                or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= SEED_MAX
+                           for s in value)
                 or len(set(value)) != len(value)):
             raise ValueError(rule)
         return tuple(value)
@@ -282,7 +292,17 @@ def _value_at(data: Mapping[str, Any], dotted: str) -> Any:
 
 
 def _describe(overrides: Mapping[str, Any]) -> str:
-    return ", ".join(f"{k}={canonical_json(v)}" for k, v in overrides.items()) or "(base)"
+    # A label for errors, built before the values are validated: NaN and infinity spell as themselves.
+    return ", ".join(f"{k}={json.dumps(v, sort_keys=True, separators=(',', ':'), default=str)}"
+                     for k, v in overrides.items()) or "(base)"
+
+
+def n_runs(sweep: Sweep) -> int:
+    """How many runs ``sweep`` expands to, without expanding it."""
+    points = max(1, len(sweep.points))
+    for values in sweep.grid.values():
+        points *= len(values)
+    return points * len(sweep.seeds)
 
 
 def _base_identity(base: Scenario) -> dict[str, Any]:
@@ -304,18 +324,27 @@ def _points(sweep: Sweep) -> Iterator[tuple[str, dict[str, Any]]]:
             yield label or "base", {**point, **combo}
 
 
-def expand(sweep: Sweep) -> list[RunSpec]:
+def expand(sweep: Sweep, *, check: Callable[[Scenario], object] | None = None) -> list[RunSpec]:
     """Every run of ``sweep``, point by point (grid in file order, the first key slowest), then by seed.
 
     Pure and deterministic. Builds each point's scenario, so an override that makes an invalid scenario is
-    a :class:`ScenarioError` naming the point, before any run starts; so is a point that duplicates another.
+    a :class:`ScenarioError` naming the point, before any run starts; so is a point that duplicates another,
+    and a sweep of more than :data:`MAX_RUNS` runs. ``check`` (e.g.
+    :func:`netswarm.budget.check_runnable`) is applied to each point's scenario; its
+    :class:`ScenarioError` is reported the same way.
     """
+    total = n_runs(sweep)
+    if total > MAX_RUNS:
+        raise ScenarioError(f"grid: the sweep has {total:,} runs (points x seeds), more than the "
+                            f"{MAX_RUNS:,} one sweep may hold; split it into several sweep files")
     base_id = _base_identity(sweep.base)
     specs: list[RunSpec] = []
     seen: dict[str, str] = {}
     for index, (where, overrides) in enumerate(_points(sweep)):
         try:
             scenario = sweep.base.with_overrides(overrides)
+            if check is not None:
+                check(scenario)
         except ScenarioError as err:
             raise ScenarioError(f"{where}: {err}") from None
         resolved = scenario.model_dump(mode="json")
