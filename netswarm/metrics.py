@@ -21,9 +21,10 @@ undercounts the way to T and E_ff can exceed 1. Two progress-based metrics say w
 the centre line than it travels), and ``travel_distance_to_t_m`` = mean of (distance travelled + distance
 still to go along P to T).
 
-Network metrics: packet delivery ratio and latency (from the medium's counters), and how stale and wrong
-the tables are: age of entries, true in-range neighbours missing from a table, entries for robots that are
-out of range.
+Network metrics: packet delivery ratio and latency (from the medium's counters: a reception counts as
+delivered only if it arrived within the run; the ratio is NaN when nothing was in range, the latencies NaN
+when nothing was delivered), and how stale and wrong the tables are: age of entries, true in-range
+neighbours missing from a table, entries for robots that are out of range.
 
 :class:`MetricsAccumulator` keeps O(N) running state — nothing grows with run length.
 """
@@ -332,7 +333,7 @@ def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: flo
         packets_sent=counters.sent,
         packet_delivery_ratio=counters.delivery_ratio,
         latency_mean_s=counters.mean_latency_s,
-        latency_max_s=counters.latency_max_s,
+        latency_max_s=counters.max_latency_s,
         sim_time_s=sim_time_s,
         timed_out=timed_out,
         **extra,

@@ -23,7 +23,7 @@ import simpy
 from numpy.typing import NDArray
 
 from netswarm import __version__
-from netswarm.config import Channel, Scenario, Strategy
+from netswarm.config import Channel, Scenario, ScenarioError, Strategy
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
@@ -94,9 +94,12 @@ class _Run:
             positions = deploy_lattice(n, dims=scenario.swarm.dimensions, source=self.path.source,
                                        spacing_m=scenario.deployment_spacing_m())
         else:
-            positions = deploy(n, dims=scenario.swarm.dimensions, source=self.path.source,
-                               spacing_m=scenario.deployment_spacing_m(), range_m=rc,
-                               rng=streams.generator("deployment"))
+            try:
+                positions = deploy(n, dims=scenario.swarm.dimensions, source=self.path.source,
+                                   spacing_m=scenario.deployment_spacing_m(), range_m=rc,
+                                   rng=streams.generator("deployment"))
+            except RuntimeError as err:  # no biconnected draw: the scenario's, not the simulator's fault
+                raise ScenarioError(str(err)) from None
         self.world = WorldState(positions)
         self.env = simpy.Environment()
         ideal = scenario.radio.channel is Channel.IDEAL
@@ -354,9 +357,11 @@ class _Run:
             self._maybe_start_travel(now)
         elif bool((self.controller.arrived | ~world.alive).all()):
             self.done, self.end_s = True, now
+            self.medium.close(now)
             return False
         if now + sc.motion.control_period_s > sc.run.max_time_s:
             self.timed_out, self.done, self.end_s = True, True, now
+            self.medium.close(now)
             return False
         return True
 
@@ -385,7 +390,7 @@ class _Run:
         pairs = self.medium.pairs
         assert pairs is not None
         src, dst, _ = pairs.true_pairs(self.sc.radio.range_m)
-        ctr = self.medium.counters
+        ctr = self.medium.settle()
         metrics = fold_run(
             self.metrics, n_robots=self.n, path=self.path, range_m=self.sc.radio.range_m,
             init_time_s=self.travel_start_s, init_biconnected=self.init_biconnected, alive=alive,

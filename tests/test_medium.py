@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import simpy
@@ -305,10 +307,11 @@ def test_counters_are_consistent_under_loss_and_failures() -> None:
     assert heard_by_dead == set()
 
 
-def test_delivery_ratio_is_one_when_nothing_was_in_range() -> None:
+def test_delivery_ratio_and_latencies_are_undefined_when_nothing_was_in_range() -> None:
     medium = _medium(simpy.Environment(), Recorder())
-    assert medium.counters.delivery_ratio == 1.0
-    assert medium.counters.mean_latency_s == 0.0
+    assert math.isnan(medium.counters.delivery_ratio)
+    assert math.isnan(medium.counters.mean_latency_s)
+    assert math.isnan(medium.counters.max_latency_s)
 
 
 # ---------------------------------------------------------------------------------- candidate pairs

@@ -19,6 +19,7 @@ Radios never reference each other: the medium hands arrivals to the receivers' i
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -44,7 +45,12 @@ DeliverFn = Callable[[float, Hello, IntArray], None]
 
 @dataclass
 class ChannelCounters:
-    """Running totals the medium keeps for the network metrics (and to check the log against)."""
+    """Running totals the medium keeps for the network metrics (and to check the log against).
+
+    ``delivered`` counts receptions that arrived within the run; ``late`` those that survived range, loss
+    and jamming but were due after the run's last control step (a latency longer than what was left of
+    the run), which are not delivered. ``latency_sum_s`` and ``latency_max_s`` are over the delivered.
+    """
 
     sent: int = 0
     in_range: int = 0
@@ -55,14 +61,31 @@ class ChannelCounters:
     near_out_of_range: int = 0
     latency_sum_s: float = 0.0
     latency_max_s: float = 0.0
+    late: int = 0
 
     @property
     def delivery_ratio(self) -> float:
-        return self.delivered / self.in_range if self.in_range else 1.0
+        """Delivered over in range; NaN (undefined) when no reception was in range."""
+        return self.delivered / self.in_range if self.in_range else math.nan
 
     @property
     def mean_latency_s(self) -> float:
-        return self.latency_sum_s / self.delivered if self.delivered else 0.0
+        """Mean latency of the delivered receptions; NaN when none was delivered."""
+        return self.latency_sum_s / self.delivered if self.delivered else math.nan
+
+    @property
+    def max_latency_s(self) -> float:
+        """Largest latency of a delivered reception; NaN when none was delivered."""
+        return self.latency_max_s if self.delivered else math.nan
+
+    def settle_late(self, contributions: list[float], count: int) -> None:
+        """Move ``count`` late receptions, whose latencies (each broadcast's ``delay * receivers``) are
+        ``contributions``, from delivered to late. Summed with ``math.fsum``, so the log's replay, which
+        meets them in another order, takes away exactly the same amount."""
+        if count:
+            self.delivered -= count
+            self.late += count
+            self.latency_sum_s -= math.fsum(contributions)
 
 
 @dataclass(frozen=True)
@@ -165,6 +188,9 @@ class Medium:
         self._const_delay_s = d if isinstance(d, float) else None
         self._deliver = deliver
         self.counters = ChannelCounters()
+        self.end_s = math.inf  # the run's last control step, once it is known (close)
+        self._late: list[float] = []
+        self._late_n = 0
         self.pairs: PairSet | None = None
         self._lists: tuple[list[int], list[int], list[float], list[float], list[float], list[bool]] | None
         self._lists = None
@@ -343,7 +369,6 @@ class Medium:
             return
         ctr.delivered += n
         ctr.latency_sum_s += float(delays.sum())
-        ctr.latency_max_s = max(ctr.latency_max_s, float(delays.max()))
         for d, r in zip(delays.tolist(), receivers.tolist(), strict=True):
             self._schedule(d, hello, np.array([r], dtype=np.int64))
         if obs is not None:
@@ -355,18 +380,39 @@ class Medium:
         n = receivers.shape[0]
         ctr.delivered += n
         ctr.latency_sum_s += delay_s * n
-        if delay_s > ctr.latency_max_s:
-            ctr.latency_max_s = delay_s
         self._schedule(delay_s, hello, receivers)
 
     def _schedule(self, delay_s: float, hello: Hello, receivers: IntArray) -> None:
+        """Hand ``receivers`` over after ``delay_s`` (counted as delivered already; see :meth:`_arrive`)."""
         if delay_s == 0.0:
-            # Zero latency: hand over at once; an event would only re-enter the same instant.
+            # Zero latency: hand over at once; an event would only re-enter the same instant. The run's
+            # end is never before now, and 0 never raises the largest latency.
             self._deliver(self.env.now, hello, receivers)
             return
         ev = self.env.timeout(delay_s)
-        deliver = self._deliver
-        ev.callbacks.append(lambda e: deliver(e.env.now, hello, receivers))
+        arrive = self._arrive
+        ev.callbacks.append(lambda e: arrive(e.env.now, delay_s, hello, receivers))
+
+    def _arrive(self, now: float, delay_s: float, hello: Hello, receivers: IntArray) -> None:
+        """A reception due now: delivered if the run is still on, else late (:meth:`settle`)."""
+        if now > self.end_s:
+            self._late.append(delay_s * receivers.shape[0])
+            self._late_n += receivers.shape[0]
+            return
+        ctr = self.counters
+        if delay_s > ctr.latency_max_s:
+            ctr.latency_max_s = delay_s
+        self._deliver(now, hello, receivers)
+
+    def close(self, end_s: float) -> None:
+        """The run ended at its control step at ``end_s``: receptions due later are not delivered."""
+        self.end_s = end_s
+
+    def settle(self) -> ChannelCounters:
+        """After the event queue has run dry: take the late receptions out of the delivered counts."""
+        self.counters.settle_late(self._late, self._late_n)
+        self._late, self._late_n = [], 0
+        return self.counters
 
 
 class LossReason:

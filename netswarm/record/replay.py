@@ -49,6 +49,20 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
+def _reason(path: Path, err: Exception) -> str:
+    """Why the reader gave up, never empty: some of its errors carry no message (``EndOfFile()``)."""
+    try:
+        size = path.stat().st_size
+    except OSError:
+        size = -1
+    if size == 0:
+        return "the file is empty"
+    text = str(err).strip()
+    if isinstance(err, EOFError) or type(err).__name__ == "EndOfFile":
+        return f"it ends early, after {size} bytes" + (f": {text}" if text else "")
+    return text or type(err).__name__
+
+
 def read_metadata(path: Path) -> dict[str, str]:
     try:
         with path.open("rb") as fh:
@@ -58,7 +72,7 @@ def read_metadata(path: Path) -> dict[str, str]:
     except OSError as err:
         raise LogError(f"{path}: cannot read ({err.strerror})") from None
     except Exception as err:  # the mcap reader raises its own error types for corrupt files
-        raise LogError(f"{path}: not a readable MCAP file ({err})") from None
+        raise LogError(f"{path}: not a readable MCAP file ({_reason(path, err)})") from None
     raise LogError(f"{path}: no netswarm metadata (not written by netswarm run --mcap?)")
 
 
@@ -131,6 +145,24 @@ class _Channel:
     def __init__(self, constant_latency: bool) -> None:
         self.c = ChannelCounters()
         self.constant = constant_latency
+        # Receptions in flight: arrival time, latency, and the medium's late-sum contribution, per
+        # scheduled event (a broadcast at constant latency, a receiver otherwise), with its receptions.
+        self._due: list[tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any]]] = []
+
+    def settle(self, t_s: float, *, final: bool = False) -> None:
+        """Receptions due by the control step at ``t_s`` arrived within the run (the run ends no earlier);
+        with ``final``, ``t_s`` is the run's last step and those due later are late, as the medium has it."""
+        if not self._due:
+            return
+        due, lat, contrib, count = (np.concatenate(cols) for cols in zip(*self._due, strict=True))
+        now = due <= t_s
+        if now.any():
+            self.c.latency_max_s = max(self.c.latency_max_s, float(lat[now].max()))
+        if final:
+            self.c.settle_late(contrib[~now].tolist(), int(count[~now].sum()))
+            self._due = []
+        else:
+            self._due = [(due[~now], lat[~now], contrib[~now], count[~now])] if not now.all() else []
 
     def apply(self, p: dict[str, NDArray[Any]]) -> None:
         c = self.c
@@ -154,7 +186,11 @@ class _Channel:
         if self.constant:
             # Medium: latency_sum_s += delay * n for each broadcast.
             sums = lat[starts] * nz
+            sent = p["hello_t_s"][counts > 0]
+            self._due.append((sent + lat[starts], lat[starts], sums, nz))
         else:
+            sent = np.repeat(p["hello_t_s"][counts > 0], nz)
+            self._due.append((sent + lat, lat, lat.copy(), np.ones(lat.shape[0], dtype=np.int64)))
             # Medium: latency_sum_s += float(delays.sum()). numpy's sum associates as a0 + (a1 + ...),
             # which reduceat matches only for one or two values; longer groups are summed the same way
             # the medium did, one by one.
@@ -165,7 +201,6 @@ class _Channel:
         for v in sums.tolist():
             total += v
         c.latency_sum_s = total
-        c.latency_max_s = max(c.latency_max_s, float(lat.max()))
 
 
 @dataclass
@@ -261,6 +296,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 obs.event(kind, d)
         else:
             st = _state(data, n)
+            channel.settle(st.t_s)
             rows = st.rows
             if steps == 0 and sc.leader.strategy is not Strategy.LEADERLESS:
                 from netswarm.hierarchy_metrics import HopMetricsAccumulator
@@ -289,6 +325,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
             last, last_pairs = st, pairs
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
+    channel.settle(last.t_s, final=True)
     return LogMetrics(_finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, start_pos,
                               travel_start_s, init_bic, arrival_s, obs.finish()),
                       channel.c, meta, meta.get("complete") == "true", steps)
