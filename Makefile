@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench bench-logging bench-sweep clean
+.PHONY: demo test test-readme fuzz lint bench bench-logging bench-sweep clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +17,15 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# Every README scenario run to completion (slow: about a minute), besides the suite's validation of them.
+test-readme: $(STAMP)
+	NETSWARM_SLOW_TESTS=1 $(BIN)/python -m pytest -q tests/test_readme.py
+
+# The suite's fuzz test (tests/test_fuzz.py) as a longer campaign: random, not derandomized, examples.
+FUZZ_EXAMPLES ?= 2000
+fuzz: $(STAMP)
+	NETSWARM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q tests/test_fuzz.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check netswarm tests analysis

@@ -45,9 +45,9 @@ def test_example_loss_sweep_expands_to_six_loss_rates_times_ten_seeds() -> None:
 
 @pytest.mark.parametrize(("data", "message"), [
     ({"scenario": TINY}, "seeds: required"),
-    ({"scenario": TINY, "seeds": 0}, "seeds: must be a count k >= 1"),
-    ({"scenario": TINY, "seeds": [1, 1]}, "seeds: must be a count k >= 1"),
-    ({"scenario": TINY, "seeds": True}, "seeds: must be a count k >= 1"),
+    ({"scenario": TINY, "seeds": 0}, "seeds: must be a count k in 1..100,000"),
+    ({"scenario": TINY, "seeds": [1, 1]}, "seeds: must be a count k in 1..100,000"),
+    ({"scenario": TINY, "seeds": True}, "seeds: must be a count k in 1..100,000"),
     ({"seeds": 1}, "base: give exactly one of"),
     ({"scenario": TINY, "base": "x.toml", "seeds": 1}, "base: give exactly one of"),
     ({"scenario": TINY, "seeds": 1, "sedes": 2}, "sedes: unknown key"),
