@@ -130,7 +130,8 @@ def _run(args: argparse.Namespace) -> int:
     keys = {s.key for s in specs}
     already = 0
     if args.store is None and not store_path.parent.is_dir():
-        # The default place, out/, is created (one level) like run's --out; a given --store's is not.
+        # The default place, out/, is created (one level, by Store) like run's --out; a given --store's
+        # parent never is (checked here, before the store or the cluster is touched).
         check_output_dir(store_path.parent, "--store (default out/<name>.sqlite)")
     else:
         check_output_file(store_path, "--store")
@@ -150,7 +151,6 @@ def _run(args: argparse.Namespace) -> int:
             raise StoreError(f"--reuse: {other}: no such store")
     t0 = time.perf_counter()
     if args.reuse and already < len(specs):
-        _make_default_dir(args, store_path)
         with Store(store_path) as store:
             copied = _reuse(specs, store, args.reuse)
         already += copied
@@ -167,7 +167,6 @@ def _run(args: argparse.Namespace) -> int:
             # Connect (or start the local cluster) before creating the store: a bad --scheduler
             # writes nothing.
             client = stack.enter_context(connect(args.scheduler, args.workers))
-        _make_default_dir(args, store_path)
         store = stack.enter_context(Store(store_path))
         store.put_sweep(sweep.name, {"file": str(args.sweep), "base": sweep.base.model_dump(mode="json"),
                                      "grid": sweep.grid, "points": list(sweep.points),
@@ -183,13 +182,6 @@ def _run(args: argparse.Namespace) -> int:
         if not args.quiet:
             _summary(report, specs, store, store_path, time.perf_counter() - t0)
     return 0
-
-
-def _make_default_dir(args: argparse.Namespace, store_path: Path) -> None:
-    """Create the default store's directory, out/ (one level, checked before): a given --store's never."""
-    if args.store is None:
-        with contextlib.suppress(FileExistsError):
-            store_path.parent.mkdir()
 
 
 def _reuse(specs: list[RunSpec], store: Store, others: list[Path]) -> int:

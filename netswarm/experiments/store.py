@@ -96,15 +96,14 @@ def _db_value(value: Any) -> Any:
 
 
 class Store:
-    """An open results store; creates the file and its schema as needed, never its directory (the output
-    rule of :mod:`netswarm.outputs`)."""
+    """An open results store; creates the file, its directory and its schema as needed. (The command line
+    checks ``--store`` first against the output rule of :mod:`netswarm.outputs`, which creates nothing.)"""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_file():
             raise StoreError(f"{self.path}: not a file")
-        if not self.path.parent.is_dir():
-            raise StoreError(f"{self.path}: directory {self.path.parent} does not exist (it is not created)")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self._db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
             self._db.execute("PRAGMA busy_timeout = 30000")
@@ -289,7 +288,8 @@ def _csv_cell(value: Any) -> Any:
 def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | None = None) -> int:
     """Write every run (any status) as one CSV line, overrides flattened into ``param.<key>`` columns.
 
-    Returns the number of runs written. The file is replaced atomically, in a directory that must exist.
+    Returns the number of runs written. The file is replaced atomically (its directory created as needed;
+    ``--export`` is checked first against the output rule of :mod:`netswarm.outputs`).
     """
     from netswarm.outputs import write_atomic
 
@@ -312,5 +312,7 @@ def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | No
             flat = {**r, **{f"param.{k}": v for k, v in r["params"].items()}}
             w.writerow([_csv_cell(flat.get(c)) for c in header])
 
-    write_atomic(Path(target), write, newline="")
+    path = Path(target)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, write, newline="")
     return len(rows)
