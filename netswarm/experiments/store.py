@@ -96,7 +96,8 @@ def _db_value(value: Any) -> Any:
 
 
 class Store:
-    """An open results store; creates the file, its directory and its schema as needed."""
+    """An open results store; creates the file, its directory and its schema as needed. (The command line
+    checks ``--store`` first against the output rule of :mod:`netswarm.outputs`, which creates nothing.)"""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
@@ -287,10 +288,10 @@ def _csv_cell(value: Any) -> Any:
 def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | None = None) -> int:
     """Write every run (any status) as one CSV line, overrides flattened into ``param.<key>`` columns.
 
-    Returns the number of runs written. The file is replaced atomically.
+    Returns the number of runs written. The file is replaced atomically (its directory created as needed;
+    ``--export`` is checked first against the output rule of :mod:`netswarm.outputs`).
     """
-    import os
-    import tempfile
+    from netswarm.outputs import write_atomic
 
     st, owned = _open_existing(store)
     try:
@@ -303,18 +304,15 @@ def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | No
     header = (["run_key", "sweep", "point_index", "point_id", "seed"] + [f"param.{k}" for k in params]
               + ["status", "error"] + metric_names
               + ["wall_time_s", "events", "version", "attempts", "finished_at"])
+
+    def write(fh: typing.IO[str]) -> None:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            flat = {**r, **{f"param.{k}": v for k, v in r["params"].items()}}
+            w.writerow([_csv_cell(flat.get(c)) for c in header])
+
     path = Path(target)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            for r in rows:
-                flat = {**r, **{f"param.{k}": v for k, v in r["params"].items()}}
-                w.writerow([_csv_cell(flat.get(c)) for c in header])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, write, newline="")
     return len(rows)
