@@ -218,7 +218,7 @@ def _build_recorder(args: argparse.Namespace, scenario: Scenario, seed: int) -> 
     rec = McapRecorder(scenario, seed, path=args.mcap, scene_rate_hz=args.scene_rate,
                        command=sys.argv, live=live)
     if live is not None and not args.quiet:
-        print(f"live view: ws://{args.host}:{rec.live_port} (Foxglove: open connection, "
+        print(f"live view: ws://{args.host}:{rec.live_port} (Foxglove or Lichtblick: open connection, "
               f"Foxglove WebSocket), paced at {args.speed:g}x", file=sys.stderr)
     return rec
 

@@ -20,7 +20,10 @@ the temporary file is removed and :class:`RecordingError` is raised. Nothing acc
 memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
-(foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.
+and the run is paced at ``speed`` x real time. foxglove-sdk's server listens on a free loopback port
+behind a :class:`netswarm.record.live_bridge.SubprotocolBridge` on the asked address (127.0.0.1:8765
+unless told otherwise), which lets clients of either subprotocol name in (``foxglove.sdk.v1``: Foxglove
+with the SDK; ``foxglove.websocket.v1``: Lichtblick and older Foxglove).
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ from netswarm.geometry.paths import build_path
 from netswarm.protocol.neighbours import TableChanges
 from netswarm.radio.medium import MediumObserver
 from netswarm.record.errors import RecordingError
+from netswarm.record.live_bridge import SubprotocolBridge
 from netswarm.record.pbwire import enc_bool, enc_double, enc_packed, enc_varint_field
 from netswarm.record.recorder import StepSnapshot
 from netswarm.record.scene import SceneEncoder
@@ -121,6 +125,8 @@ class McapRecorder:
         self._file: GuardedFile | None = None
         self._writer: Any = None
         self._server: Any = None
+        self._bridge: SubprotocolBridge | None = None
+        self._live_port: int | None = None
         self.final_path: Path | None = None
         self._closed = False
         if self.target is not None:
@@ -128,12 +134,18 @@ class McapRecorder:
         self._channels()
         if live is not None:
             try:
-                self._server = foxglove.start_server(name="netswarm", host=live.host, port=live.port,
+                # The user's address is the bridge's; the SDK server sits behind it on loopback.
+                self._bridge = SubprotocolBridge(live.host, live.port, backend_port=0)
+                self._server = foxglove.start_server(name="netswarm", host="127.0.0.1", port=0,
                                                      context=self.ctx)
-            except RuntimeError as err:  # address in use, unknown host, ...
+            except (OSError, OverflowError, RuntimeError) as err:  # address in use, unknown host, ...
                 self.abandon()
-                raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({err})",
+                detail = getattr(err, "strerror", None) or str(err)
+                raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({detail})",
                                      True) from None
+            self._bridge.backend_port = int(self._server.port)
+            self._bridge.start()
+            self._live_port = self._bridge.port
         self._packets = PacketLog()
         self._rows = ROBOT_ROWS.empty(self.n)
         self._rows["id"] = np.arange(self.n)
@@ -204,7 +216,7 @@ class McapRecorder:
 
     @property
     def live_port(self) -> int | None:
-        return int(self._server.port) if self._server is not None else None
+        return self._live_port
 
     # -------------------------------------------------------------------------------- output
     def _emit(self, channel: Any, data: bytes, t_ns: int) -> None:
@@ -418,8 +430,7 @@ class McapRecorder:
         if self._closed:
             return self.final_path
         self._closed = True
-        if self._server is not None:
-            self._server.stop()
+        self._stop_live()
         if self._writer is None or self._tmp is None or self.target is None:
             return None
         failed: BaseException | None = None
@@ -443,8 +454,7 @@ class McapRecorder:
     def abandon(self) -> None:
         """Drop the temporary file without finishing it (the write itself failed)."""
         self._closed = True
-        if self._server is not None:
-            self._server.stop()
+        self._stop_live()
         if self._writer is not None:
             with contextlib.suppress(OSError, RuntimeError):
                 self._writer.close()
@@ -453,6 +463,14 @@ class McapRecorder:
                 self._file.fh.close()
         if self._tmp is not None:
             self._tmp.unlink(missing_ok=True)
+
+    def _stop_live(self) -> None:
+        if self._bridge is not None:
+            self._bridge.stop()
+            self._bridge = None
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
 
     def __enter__(self) -> McapRecorder:
         return self
