@@ -330,8 +330,9 @@ class AdaptiveConfig(_Frozen):
 class SwarmConfig(_Frozen):
     """How many robots, in how many dimensions, deployed how (paper §IV-B: randomly around S).
 
-    ``lattice`` places robots on a triangular (2-D) or cubic (3-D) lattice at ``deploy_spacing_m``
-    (default Rd) around S: already biconnected and at rest, for large-swarm experiments.
+    ``lattice`` places robots on a triangular (2-D) or face-centred cubic (3-D) lattice at
+    ``deploy_spacing_m`` (default Rd) around S: biconnected at every N while the spacing is at most Rc,
+    and at rest, for large-swarm experiments.
     """
 
     n_robots: Annotated[int, Field(ge=1)] = 20

@@ -10,6 +10,9 @@ network by using the algorithm in [27]" — an algorithm the paper does not prin
    is connected); otherwise redraw, shrinking the spacing by 5 % after every 20 rejections;
 3. the simulator then runs a topology-force-only phase (no guidance) until the graph is biconnected and the
    swarm has settled, and only then starts the travel clock.
+
+``deployment = "lattice"`` skips the draws: the N points of a triangular (2-D) or face-centred cubic
+(3-D) lattice nearest S, at Rd by default, biconnected for every N (:func:`deploy_lattice`).
 """
 
 from __future__ import annotations
@@ -70,17 +73,31 @@ def deploy(n: int, *, dims: int, source: FloatArray, spacing_m: float, range_m: 
 
 
 def deploy_lattice(n: int, *, dims: int, source: FloatArray, spacing_m: float) -> FloatArray:
-    """The N lattice points nearest ``source``: triangular in 2-D, cubic in 3-D, at ``spacing_m``."""
-    k = int(np.ceil((n if dims == 2 else np.cbrt(n)) ** (0.5 if dims == 2 else 1.0))) + 2
-    r = np.arange(-k, k + 1, dtype=float)
+    """The N lattice points nearest ``source`` at nearest-neighbour distance ``spacing_m``.
+
+    2-D: the triangular lattice. 3-D: the face-centred cubic lattice (every robot has 12 neighbours at
+    ``spacing_m`` and none nearer; the next shell is at sqrt(2) spacing). A cubic lattice would not do:
+    at spacing Rd its face diagonals (sqrt(2) Rd = 367 m) exceed Rc = 300 m, so each robot keeps only
+    its 6 axis neighbours and the N nearest points form a graph with cut vertices for most N (46 of
+    N = 3-100). With ``spacing_m`` <= Rc both lattices are biconnected at every N >= 3 (tested up to
+    N = 100); above Rc no two robots hear each other.
+    """
     if dims == 2:
+        k = int(np.ceil(np.sqrt(n))) + 2
+        r = np.arange(-k, k + 1, dtype=float)
         i, j = np.meshgrid(r, r, indexing="ij")
         pts = np.zeros((i.size, 3))
         pts[:, 0] = (i + 0.5 * j).ravel() * spacing_m
         pts[:, 1] = (j * np.sqrt(3.0) / 2.0).ravel() * spacing_m
     else:
+        # FCC: the integer points with an even coordinate sum, at cube side sqrt(2) spacing. The box
+        # half-width, (cbrt(N) + 2) / sqrt(2) spacings, exceeds the radius of the N-point ball
+        # (about 0.55 cbrt(N) spacings at the FCC density sqrt(2) / spacing^3).
+        k = int(np.ceil(np.cbrt(n))) + 2
+        r = np.arange(-k, k + 1, dtype=float)
         i, j, k3 = np.meshgrid(r, r, r, indexing="ij")
-        pts = np.stack((i.ravel(), j.ravel(), k3.ravel()), axis=1) * spacing_m
+        cube = np.stack((i.ravel(), j.ravel(), k3.ravel()), axis=1)
+        pts = cube[cube.sum(axis=1) % 2 == 0] * (spacing_m / np.sqrt(2.0))
     d = np.linalg.norm(pts, axis=1)
     # Sort by distance, ties broken by coordinates, so the chosen set is deterministic.
     order = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], np.round(d, 6)))
