@@ -4,6 +4,7 @@ is atomic, an interrupted run is kept and marked incomplete, write failures leav
 from __future__ import annotations
 
 import errno
+import json
 import signal
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from netswarm.config import parse_scenario
 from netswarm.record.errors import RecordingError
 from netswarm.record.mcap_sink import EPOCH_NS, McapRecorder, incomplete_path, to_ns
 from netswarm.record.replay import read_metadata
+from netswarm.record.streams import LogHistory
 from netswarm.sim import RunResult, run
 from tests.recording import decoded_messages, small_scenario
 
@@ -47,8 +49,27 @@ def test_every_message_decodes_with_its_embedded_schema(recorded: tuple[Path, Ru
     assert summary is not None and summary.statistics is not None
     assert sum(per_topic.values()) == summary.statistics.message_count
     assert set(per_topic) == {
-        "/robots/state", "/radio/packets", "/tables/changes", "/swarm/summary", "/events", "/log", "/tf",
-        "/scene/robots", "/scene/forces", "/scene/links/believed", "/scene/links/true", "/scene/static"}
+        "/robots/state", "/radio/packets", "/tables/changes", "/swarm/summary", "/events", "/log",
+        "/log/history", "/tf", "/scene/robots", "/scene/labels", "/scene/forces", "/scene/links/believed",
+        "/scene/links/true", "/scene/static"}
+
+
+def test_log_history_at_every_line_holds_the_whole_log_up_to_it_newest_first(
+        recorded: tuple[Path, RunResult]) -> None:
+    path, _ = recorded
+    lines: list[tuple[int, str]] = []
+    histories: list[tuple[int, Any]] = []
+    for topic, _, log_time, msg in decoded_messages(path):
+        if topic == "/log":
+            lines.append((log_time, msg.message))
+        elif topic == "/log/history":
+            histories.append((log_time, msg))
+    assert len(lines) >= 3 and len(histories) == len(lines)
+    for k, ((t_line, _), (t_hist, hist)) in enumerate(zip(lines, histories, strict=True)):
+        assert t_hist == t_line  # a seek to any time shows the history as of that time
+        assert hist["lines"] == k + 1
+        assert [e["text"] for e in hist["entries"]] == [text for _, text in reversed(lines[:k + 1])]
+        assert [e["n"] for e in hist["entries"]] == list(range(k + 1, 0, -1))
 
 
 def test_foxglove_schema_names_are_exact(recorded: tuple[Path, RunResult]) -> None:
@@ -59,8 +80,8 @@ def test_foxglove_schema_names_are_exact(recorded: tuple[Path, RunResult]) -> No
     names = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
     assert names["/tf"] == "foxglove.FrameTransform"
     assert names["/log"] == "foxglove.Log"
-    for topic in ("/scene/robots", "/scene/forces", "/scene/links/believed", "/scene/links/true",
-                  "/scene/static"):
+    for topic in ("/scene/robots", "/scene/labels", "/scene/forces", "/scene/links/believed",
+                  "/scene/links/true", "/scene/static"):
         assert names[topic] == "foxglove.SceneUpdate"
     assert names["/robots/state"] == "netswarm.RobotStates"
 
@@ -223,3 +244,12 @@ def test_sigterm_finishes_the_log_as_incomplete_and_exits_130(tmp_path: Path) ->
     assert read_metadata(kept)["complete"] == "false"
     assert not target.exists() and not list(tmp_path.glob("*.tmp")) and not list(tmp_path.glob(".*.tmp"))
     assert f"incomplete log kept as {kept}" in err
+
+
+def test_log_history_keeps_the_newest_lines_and_counts_them_all() -> None:
+    history = LogHistory(keep=3)
+    for k in range(5):
+        msg = json.loads(history.add(1.5 * k, f"line {k}"))
+    assert msg["lines"] == 5 and msg["t_s"] == 6.0
+    assert msg["entries"] == [{"n": 5, "t_s": 6.0, "text": "line 4"}, {"n": 4, "t_s": 4.5, "text": "line 3"},
+                              {"n": 3, "t_s": 3.0, "text": "line 2"}]

@@ -6,11 +6,18 @@ from typing import Any
 
 import foxglove
 import numpy as np
+import pytest
 from foxglove.channels import SceneUpdateChannel
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 from netswarm.radio.packets import Role
-from netswarm.record.scene import ROLE_COLOURS, SceneEncoder, arrow_orientation
+from netswarm.record.scene import (
+    LABEL_HEIGHT_RD,
+    ROBOT_DIAMETER_RD,
+    ROLE_COLOURS,
+    SceneEncoder,
+    arrow_orientation,
+)
 from netswarm.record.schemas import ROBOT_FIELDS, ROBOT_ROWS, SCHEMA_DATA
 
 
@@ -27,30 +34,66 @@ def _scene_update() -> Any:
     return _message_class(schema.data, "foxglove.SceneUpdate")
 
 
-def test_robot_entities_have_stable_ids_positions_role_colours_and_labels() -> None:
+def test_robot_entities_have_stable_ids_positions_and_role_colours() -> None:
     su = _scene_update()
     enc = SceneEncoder(12, np.array([[0.0, 0, 0], [500, 0, 0]]), 260.0)
     pos = np.arange(36, dtype=float).reshape(12, 3)
     role = np.full(12, int(Role.FOLLOWER))
     role[4] = int(Role.LEADER)
-    hop = np.arange(12) - 1
     alive = np.ones(12, dtype=bool)
     alive[7] = False
-    first = su.FromString(enc.robots(5, pos, role, hop, alive))
+    first = su.FromString(enc.robots(5, pos, role, alive))
     assert len(first.deletions) == 1 and first.deletions[0].type == 1  # ALL: clears an earlier run
-    second = su.FromString(enc.robots(6, pos, role, hop, alive))
+    second = su.FromString(enc.robots(6, pos, role, alive))
     assert len(second.deletions) == 0
     assert [e.id for e in second.entities] == [f"robot/{i:02d}" for i in range(12)]
     e = second.entities[4]
     assert e.frame_id == "world"
+    assert len(e.texts) == 0  # labels are their own topic, so they can be hidden
     p = e.spheres[0].pose.position
     assert (p.x, p.y, p.z) == (12.0, 13.0, 14.0)
+    assert e.spheres[0].size.x == pytest.approx(ROBOT_DIAMETER_RD * 260.0)
     c = e.spheres[0].color
     assert (c.r, c.g, c.b, c.a) == ROLE_COLOURS[int(Role.LEADER)]
     f = second.entities[7].spheres[0].color
     assert (f.r, f.g, f.b, f.a) == ROLE_COLOURS[int(Role.FAILED)]
-    assert second.entities[0].texts[0].text.strip() == "0 h-"
-    assert second.entities[11].texts[0].text.strip() == "11 h10"
+
+
+def test_labels_are_as_long_as_their_text_and_sit_clear_above_their_robot() -> None:
+    su = _scene_update()
+    enc = SceneEncoder(12, np.array([[0.0, 0, 0], [500, 0, 0]]), 260.0)
+    pos = np.arange(36, dtype=float).reshape(12, 3)
+    hop = np.arange(12) - 1
+    first = su.FromString(enc.labels(5, pos, hop))
+    assert len(first.deletions) == 1 and first.deletions[0].type == 1
+    msg = su.FromString(enc.labels(6, pos, hop))
+    texts = {e.id: e.texts[0] for e in msg.entities}
+    assert sorted(texts) == [f"label/{i:02d}" for i in range(12)]
+    # No padding: a viewer draws the label's background as wide as the string.
+    assert texts["label/00"].text == "0"
+    assert texts["label/01"].text == "1 h0"
+    assert texts["label/11"].text == "11 h10"
+    t = texts["label/04"]
+    assert t.billboard and not t.scale_invariant  # sized in metres, like the sphere under it
+    assert t.font_size == pytest.approx(LABEL_HEIGHT_RD * 260.0)
+    radius = 0.5 * ROBOT_DIAMETER_RD * 260.0
+    assert (t.pose.position.x, t.pose.position.z) == (12.0, 14.0)
+    assert t.pose.position.y - 0.5 * t.font_size > 13.0 + radius  # its lower edge clears the sphere
+    assert all(e.frame_id == "world" for e in msg.entities)
+
+
+def test_labels_follow_their_robots_and_a_changed_hop_index() -> None:
+    su = _scene_update()
+    enc = SceneEncoder(3, np.array([[0.0, 0, 0], [500, 0, 0]]), 260.0)
+    pos = np.zeros((3, 3))
+    hop = np.array([-1, -1, -1])
+    enc.labels(1, pos, hop)
+    moved = su.FromString(enc.labels(2, pos + 100.0, hop))
+    assert [e.texts[0].pose.position.x for e in moved.entities] == [100.0, 100.0, 100.0]
+    hop[2] = 4
+    changed = su.FromString(enc.labels(3, pos, hop))
+    assert {e.id: e.texts[0].text for e in changed.entities} == {"label/0": "0", "label/1": "1",
+                                                                 "label/2": "2 h4"}
 
 
 def test_failed_robot_force_arrows_are_deleted_explicitly() -> None:

@@ -7,8 +7,10 @@ and every event inside a batch keeps its own time.
 
 Topics. ``/robots/state`` (netswarm.RobotStates), ``/radio/packets`` (netswarm.PacketBatch),
 ``/tables/changes`` (netswarm.TableBatch) — see :mod:`netswarm.record.schemas`; ``/swarm/summary``
-(JSON: connectivity, delivery ratio, travel progress, one message per step, for plots); ``/events``
-(JSON run events: start, travel_start, arrived, end with the metrics); ``/log`` (foxglove.Log);
+(JSON: connectivity, delivery ratio, travel progress, speeds, staleness, one message per step, for
+plots); ``/events`` (JSON run events: start, travel_start, arrived, end with the metrics); ``/log``
+(foxglove.Log) and ``/log/history`` (JSON: the log up to each new line, for viewing after a seek; see
+:class:`netswarm.record.streams.LogHistory`);
 ``/tf`` (foxglove.FrameTransform ``world`` -> ``swarm``, the swarm's centroid) and the
 ``foxglove.SceneUpdate`` topics of :mod:`netswarm.record.scene`, at ``scene_rate_hz`` of sim time.
 
@@ -71,7 +73,7 @@ from netswarm.record.schemas import (
     TABLE_ENTRIES,
     TABLE_T,
 )
-from netswarm.record.streams import GuardedFile, PacketLog, json_safe, scenario_toml
+from netswarm.record.streams import GuardedFile, LogHistory, PacketLog, json_safe, scenario_toml
 
 __all__ = ["EPOCH_NS", "LiveOptions", "McapRecorder", "RecordingError", "incomplete_path", "to_ns"]
 
@@ -147,6 +149,7 @@ class McapRecorder:
             self._bridge.start()
             self._live_port = self._bridge.port
         self._packets = PacketLog()
+        self._log_history = LogHistory()
         self._rows = ROBOT_ROWS.empty(self.n)
         self._rows["id"] = np.arange(self.n)
         self._prev_keys = np.zeros(0, dtype=np.int64)
@@ -201,6 +204,7 @@ class McapRecorder:
         self.ch_summary = foxglove.Channel("/swarm/summary", context=ctx, schema=_SUMMARY_SCHEMA)
         self.ch_events = foxglove.Channel("/events", context=ctx, schema=_EVENT_SCHEMA)
         self.ch_log = LogChannel("/log", context=ctx)
+        self.ch_log_history = foxglove.Channel("/log/history", context=ctx, schema=_LOG_HISTORY_SCHEMA)
         self.ch_tf = FrameTransformChannel("/tf", context=ctx)
         # The scene topics carry SceneUpdate bytes encoded by netswarm.record.scene against the SDK's
         # own foxglove.SceneUpdate schema, taken from a throwaway typed channel.
@@ -209,7 +213,8 @@ class McapRecorder:
         assert su_schema is not None
         self.ch_scene = {
             key: foxglove.Channel(topic, message_encoding="protobuf", schema=su_schema, context=ctx)
-            for key, topic in (("robots", "/scene/robots"), ("forces", "/scene/forces"),
+            for key, topic in (("robots", "/scene/robots"), ("labels", "/scene/labels"),
+                               ("forces", "/scene/forces"),
                                ("believed", "/scene/links/believed"), ("true", "/scene/links/true"),
                                ("static", "/scene/static"))
         }
@@ -240,6 +245,7 @@ class McapRecorder:
         self.ch_log.log(Log(timestamp=Timestamp(sec=sec, nsec=nsec), level=level, message=text,
                             name="netswarm"), log_time=t_ns)
         self.messages += 1
+        self._emit(self.ch_log_history, self._log_history.add(t_s, text), t_ns)
 
     # -------------------------------------------------------------------------------- Recorder
     def medium_observer(self) -> MediumObserver | None:
@@ -310,7 +316,7 @@ class McapRecorder:
                 + enc_bool(ROBOT_STATES_CONNECTED, snap.connected))
         self._emit(self.ch_state, head + r.tobytes(), t_ns)
 
-        self._emit_json(self.ch_summary, self._summary(snap, age), t_ns)
+        self._emit_json(self.ch_summary, self._summary(snap, age, r["speed_mps"]), t_ns)
         if t_s + 1e-9 >= self._next_scene_s:
             self._next_scene_s += self.scene_period_s
             self._scene_update(snap, t_ns)
@@ -355,7 +361,7 @@ class McapRecorder:
         out.append(enc_double(TABLE_AGE_MAX, float(age.max()) if age.shape[0] else 0.0))
         return b"".join(out)
 
-    def _summary(self, snap: StepSnapshot, age: FloatArray) -> dict[str, Any]:
+    def _summary(self, snap: StepSnapshot, age: FloatArray, speed: FloatArray) -> dict[str, Any]:
         # The delivery ratio is cumulative over every packet logged so far, as the run's metric is.
         alive = snap.alive
         n_alive = int(alive.sum())
@@ -373,6 +379,9 @@ class McapRecorder:
             "true_links": int(snap.true_src.shape[0] // 2), "believed_links": snap.table.size,
             "delivery_ratio": pk.delivered_total / in_range if in_range else 1.0,
             "table_age_mean_s": float(age.mean()) if age.shape[0] else 0.0,
+            "table_age_max_s": float(age.max()) if age.shape[0] else 0.0,
+            "mean_speed_mps": float(speed[alive].mean()) if n_alive else 0.0,
+            "max_speed_mps": float(speed[alive].max()) if n_alive else 0.0,
         }
 
     def _scene_update(self, snap: StepSnapshot, t_ns: int) -> None:
@@ -390,7 +399,8 @@ class McapRecorder:
             # The static scene is resent now and then (not every update) for late-joining live viewers.
             self._next_static_s += STATIC_RESEND_S
             self._emit(self.ch_scene["static"], sc.static(t_ns), t_ns)
-        self._emit(self.ch_scene["robots"], sc.robots(t_ns, pos, snap.role, snap.hop_index, alive), t_ns)
+        self._emit(self.ch_scene["robots"], sc.robots(t_ns, pos, snap.role, alive), t_ns)
+        self._emit(self.ch_scene["labels"], sc.labels(t_ns, pos, snap.hop_index), t_ns)
         self._emit(self.ch_scene["forces"],
                    sc.forces(t_ns, pos, snap.f_guidance, snap.f_topology, snap.f_resultant, alive), t_ns)
         view = snap.table
@@ -492,7 +502,14 @@ _SUMMARY_SCHEMA: dict[str, Any] = {
     "title": "netswarm.SwarmSummary", "type": "object",
     "properties": {k: {"type": "number"} for k in (
         "t_s", "connected", "alive", "arrived", "arrived_fraction", "travel_progress", "true_links",
-        "believed_links", "delivery_ratio", "table_age_mean_s")} | {"travelling": {"type": "boolean"}},
+        "believed_links", "delivery_ratio", "table_age_mean_s", "table_age_max_s", "mean_speed_mps",
+        "max_speed_mps")} | {"travelling": {"type": "boolean"}},
+}
+_LOG_HISTORY_SCHEMA: dict[str, Any] = {
+    "title": "netswarm.LogHistory", "type": "object",
+    "properties": {"t_s": {"type": "number"}, "lines": {"type": "integer"},
+                   "entries": {"type": "array", "items": {"type": "object", "properties": {
+                       "n": {"type": "integer"}, "t_s": {"type": "number"}, "text": {"type": "string"}}}}},
 }
 _EVENT_SCHEMA: dict[str, Any] = {
     "title": "netswarm.RunEvent", "type": "object",

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 __all__ = [
     "FieldDef",
     "MessageDef",
+    "RepeatedRows",
     "Row",
     "RowField",
     "decode_fields",

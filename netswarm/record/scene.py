@@ -3,7 +3,11 @@
 Topics (each its own toggle in Foxglove's 3-D panel):
 
 * ``/scene/robots`` — one entity per robot (``robot/0017``): a sphere coloured by role (leaderless,
-  leader, follower, failed) and a label with its id and hop index;
+  leader, follower, failed), ``ROBOT_DIAMETER_RD`` x Rd across, so the swarm reads at the whole-swarm
+  zoom while neighbours at Rd stay well apart;
+* ``/scene/labels`` — one entity per robot (``label/0017``): its id, and its hop index when it has one
+  (``17 h3``), as text sized in metres (``LABEL_HEIGHT_RD`` x Rd) just above the robot, so a label
+  never covers a robot at any zoom and can be hidden on its own;
 * ``/scene/forces`` — one entity per robot (``force/0017``): arrows for F_G, F_T and F_RS;
 * ``/scene/links/believed`` — the links each robot believes in: a line from the robot to every robot in
   its neighbour table (an entry kept for a robot that has left shows as a link longer than Rc);
@@ -15,8 +19,10 @@ Every update is a full resend of its topic's entities under stable ids; the firs
 topic deletes whatever a viewer still shows from an earlier run, failed robots' force arrows are
 deleted explicitly, and the end of the run deletes all force arrows (nothing pushes a stopped swarm).
 
-The robots' entities have a fixed layout (zero-padded ids, fixed-width labels), so a whole update is one
-numpy structured array (:mod:`netswarm.record.pbwire`) instead of thousands of Python objects.
+The robots' entities have a fixed layout (zero-padded ids), so a whole update is one numpy structured
+array (:mod:`netswarm.record.pbwire`) instead of thousands of Python objects. Labels are as long as
+their text (a viewer draws a label's background as wide as its string, padding included): they are
+grouped by length, one fixed-layout array per length.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from numpy.typing import NDArray
 from netswarm.geometry.obstacles import Cylinder, Obstacles, Shape, Sphere
 from netswarm.radio.packets import Role
 from netswarm.record.pbwire import (
+    RepeatedRows,
     Row,
     RowField,
     enc_bool,
@@ -66,6 +73,10 @@ ROLE_COLOURS: dict[int, tuple[float, float, float, float]] = {
     int(Role.FAILED): (0.35, 0.35, 0.35, 0.6),
 }
 FORCE_COLOURS = {"g": (0.2, 0.4, 1.0, 1.0), "t": (1.0, 0.6, 0.1, 1.0), "rs": (0.1, 0.9, 0.3, 1.0)}
+ROBOT_DIAMETER_RD = 0.35  # robot sphere, in units of Rd: ~91 m at the paper's Rd = 260 m
+LABEL_HEIGHT_RD = 0.25  # label line height (metres, scaled with the view), in units of Rd
+LABEL_COLOUR = (0.92, 0.92, 0.92, 1.0)
+_FORCE_UNIT_RD = 0.15  # arrow thickness and length cap, in units of Rd (independent of the sphere)
 
 # SceneUpdate fields and SceneEntity fields (foxglove/SceneUpdate.proto, foxglove/SceneEntity.proto).
 _SU_DELETIONS, _SU_ENTITIES = 1, 2
@@ -162,12 +173,14 @@ def _line_entity(entity_id: str, kind: int, points: FloatArray, thickness_px: fl
 
 
 def _sphere_entity(entity_id: str, at: FloatArray, diameter_m: float,
-                   rgba: tuple[float, float, float, float], label: str) -> bytes:
+                   rgba: tuple[float, float, float, float], label: str, label_height_m: float) -> bytes:
+    """A sphere with a label sized in metres just above it (clear of it at every zoom)."""
     size = enc_double(1, diameter_m) + enc_double(2, diameter_m) + enc_double(3, diameter_m)
     sphere = (enc_bytes(1, _pose_bytes(*at.tolist())) + enc_bytes(2, size)
               + enc_bytes(3, _color_bytes(rgba)))
-    text = (enc_bytes(1, _pose_bytes(at[0], at[1], at[2] + diameter_m)) + enc_bool(2, True)
-            + enc_double(3, 14.0) + enc_bool(4, True) + enc_bytes(5, _color_bytes((1, 1, 1, 1)))
+    above = 0.5 * diameter_m + 0.6 * label_height_m
+    text = (enc_bytes(1, _pose_bytes(at[0], at[1] + above, at[2])) + enc_bool(2, True)
+            + enc_double(3, label_height_m) + enc_bool(4, False) + enc_bytes(5, _color_bytes(LABEL_COLOUR))
             + enc_string(6, label))
     entity = (enc_string(_SE_FRAME, FRAME) + enc_string(_SE_ID, entity_id)
               + enc_bytes(_SE_SPHERES, sphere) + enc_bytes(_SE_TEXTS, text))
@@ -195,15 +208,15 @@ class SceneEncoder:
         self.n = n_robots
         self.obstacles = obstacles if obstacles is not None else Obstacles()
         digits = len(str(max(0, n_robots - 1)))
-        self.diameter_m = 0.15 * desired_m
-        self.label_width = digits + 3 + len(str(n_robots))
+        self.diameter_m = ROBOT_DIAMETER_RD * desired_m
+        self.unit_m = _FORCE_UNIT_RD * desired_m
+        self.label_height_m = LABEL_HEIGHT_RD * desired_m
+        # Label centre above the robot's: clear of the sphere by a tenth of a line.
+        self.label_offset_m = 0.5 * self.diameter_m + 0.6 * self.label_height_m
         ids = [f"{i:0{digits}d}" for i in range(n_robots)]
-        label = Row((RowField("pose", 1, _POSE), RowField("billboard", 2, "bool"),
-                     RowField("font_size", 3, "double"), RowField("scale_invariant", 4, "bool"),
-                     RowField("color", 5, _COLOR), RowField("text", 6, f"string:{self.label_width}")))
         robot = Row((RowField("frame_id", _SE_FRAME, f"string:{len(FRAME)}"),
                      RowField("id", _SE_ID, f"string:{6 + digits}"),
-                     RowField("sphere", _SE_SPHERES, _SPHERE), RowField("label", _SE_TEXTS, label)))
+                     RowField("sphere", _SE_SPHERES, _SPHERE)))
         force = Row((RowField("frame_id", _SE_FRAME, f"string:{len(FRAME)}"),
                      RowField("id", _SE_ID, f"string:{6 + digits}"),
                      RowField("g", _SE_ARROWS, _ARROW), RowField("t", _SE_ARROWS, _ARROW),
@@ -217,12 +230,11 @@ class SceneEncoder:
         r["sphere.pose.orientation.w"] = 1.0
         for c in ("x", "y", "z"):
             r[f"sphere.size.{c}"] = self.diameter_m
-        r["label.pose.orientation.w"] = 1.0
-        r["label.billboard"] = 1
-        r["label.font_size"] = 14.0
-        r["label.scale_invariant"] = 1
-        for c in ("r", "g", "b", "a"):
-            r[f"label.color.{c}"] = 1.0
+        self._label_ids = np.array([f"label/{s}".encode() for s in ids])
+        self._id_text = [str(i) for i in range(n_robots)]
+        self._label_layouts: dict[int, RepeatedRows] = {}
+        self._label_hop: IntArray | None = None
+        self._label_groups: list[tuple[IntArray, NDArray[np.void]]] = []
         self._force_rows = self._forces.empty(n_robots)
         f = self._force_rows
         f["frame_id"] = FRAME.encode()
@@ -231,13 +243,14 @@ class SceneEncoder:
         for arrow, rgba in FORCE_COLOURS.items():
             for c, v in zip(("r", "g", "b", "a"), rgba, strict=True):
                 f[f"{arrow}.color.{c}"] = v
-            f[f"{arrow}.shaft_diameter"] = 0.1 * self.diameter_m
-            f[f"{arrow}.head_diameter"] = 0.25 * self.diameter_m
+            f[f"{arrow}.shaft_diameter"] = 0.1 * self.unit_m
+            f[f"{arrow}.head_diameter"] = 0.25 * self.unit_m
         self._palette = np.zeros((max(ROLE_COLOURS) + 1, 4))
         for role, rgba in ROLE_COLOURS.items():
             self._palette[role] = rgba
         self.waypoints = np.asarray(waypoints, dtype=float)
-        self._first = {"robots": True, "forces": True, "believed": True, "true": True, "static": True}
+        self._first = {"robots": True, "labels": True, "forces": True, "believed": True, "true": True,
+                       "static": True}
         self._was_alive = np.ones(n_robots, dtype=bool)
         self._static: bytes | None = None
 
@@ -247,24 +260,66 @@ class SceneEncoder:
             return deletion(t_ns, None)
         return b""
 
-    def robots(self, t_ns: int, pos: FloatArray, role: IntArray, hop: IntArray, alive: BoolArray) -> bytes:
+    def robots(self, t_ns: int, pos: FloatArray, role: IntArray, alive: BoolArray) -> bytes:
         r = self._robot_rows
         r["sphere.pose.position.x"] = pos[:, 0]
         r["sphere.pose.position.y"] = pos[:, 1]
         r["sphere.pose.position.z"] = pos[:, 2]
-        r["label.pose.position.x"] = pos[:, 0]
-        r["label.pose.position.y"] = pos[:, 1]
-        r["label.pose.position.z"] = pos[:, 2] + self.diameter_m
         shown = np.where(alive, np.clip(role, 0, self._palette.shape[0] - 1), int(Role.FAILED))
         rgba = self._palette[shown]
         for k, c in enumerate(("r", "g", "b", "a")):
             r[f"sphere.color.{c}"] = rgba[:, k]
-        w = self.label_width
-        hops = hop.tolist()
-        r["label.text"] = np.array(
-            [(f"{i} h{h}" if h >= 0 else f"{i} h-").ljust(w).encode() for i, h in enumerate(hops)],
-            dtype=f"S{w}")
         return self._prefix("robots", t_ns) + r.tobytes()
+
+    def _label_layout(self, width: int) -> RepeatedRows:
+        layout = self._label_layouts.get(width)
+        if layout is None:
+            text = Row((RowField("pose", 1, _POSE), RowField("billboard", 2, "bool"),
+                        RowField("font_size", 3, "double"), RowField("scale_invariant", 4, "bool"),
+                        RowField("color", 5, _COLOR), RowField("text", 6, f"string:{width}")))
+            entity = Row((RowField("frame_id", _SE_FRAME, f"string:{len(FRAME)}"),
+                          RowField("id", _SE_ID, f"string:{len(self._label_ids[0])}"),
+                          RowField("text", _SE_TEXTS, text)))
+            layout = self._label_layouts[width] = entity.repeated(_SU_ENTITIES)
+        return layout
+
+    def labels(self, t_ns: int, pos: FloatArray, hop: IntArray) -> bytes:
+        """Each robot's id (and hop index, if it has one) just above it, as long as its text."""
+        if self._label_hop is None or not np.array_equal(hop, self._label_hop):
+            self._label_groups = self._label_rows(hop)
+            self._label_hop = hop.copy()
+        out = [self._prefix("labels", t_ns)]
+        for idx, rows in self._label_groups:
+            rows["text.pose.position.x"] = pos[idx, 0]
+            rows["text.pose.position.y"] = pos[idx, 1] + self.label_offset_m
+            rows["text.pose.position.z"] = pos[idx, 2]
+            out.append(rows.tobytes())
+        return b"".join(out)
+
+    def _label_rows(self, hop: IntArray) -> list[tuple[IntArray, NDArray[np.void]]]:
+        """The label rows for these hop indices, one fixed-layout array per text length.
+
+        The texts change only when a hop index does (never without a leader), so the rows are built
+        then and only their positions are filled per update.
+        """
+        texts = [f"{i} h{h}" if h >= 0 else i for i, h in zip(self._id_text, hop.tolist(), strict=True)]
+        encoded = np.array([t.encode() for t in texts])
+        widths = np.char.str_len(encoded)
+        groups: list[tuple[IntArray, NDArray[np.void]]] = []
+        for width in np.unique(widths).tolist():
+            idx = np.flatnonzero(widths == width)
+            rows = self._label_layout(width).empty(idx.shape[0])
+            rows["frame_id"] = FRAME.encode()
+            rows["id"] = self._label_ids[idx]
+            rows["text.pose.orientation.w"] = 1.0
+            rows["text.billboard"] = 1
+            rows["text.font_size"] = self.label_height_m
+            rows["text.scale_invariant"] = 0  # sized in metres: scales with the view, as the spheres do
+            for c, v in zip(("r", "g", "b", "a"), LABEL_COLOUR, strict=True):
+                rows[f"text.color.{c}"] = v
+            rows["text.text"] = encoded[idx]
+            groups.append((idx, rows))
+        return groups
 
     def forces(self, t_ns: int, pos: FloatArray, f_g: FloatArray, f_t: FloatArray, f_rs: FloatArray,
                alive: BoolArray) -> bytes:
@@ -286,7 +341,7 @@ class SceneEncoder:
             for k, c in enumerate(("x", "y", "z", "w")):
                 f[f"{arrow}.pose.orientation.{c}"] = q[:, k]
             # Forces are in metres (eqs. 1-5); drawn 1:1, capped so one outlier cannot hide the swarm.
-            shown = np.minimum(length, 20.0 * self.diameter_m)
+            shown = np.minimum(length, 20.0 * self.unit_m)
             f[f"{arrow}.shaft_length"] = 0.8 * shown
             f[f"{arrow}.head_length"] = 0.2 * shown
         alive_rows = f[alive] if not alive.all() else f
@@ -318,9 +373,9 @@ class SceneEncoder:
         """Path, source and destination: never change, so encoded once and resent as they are."""
         if self._static is None:
             wp = self.waypoints
-            d = self.diameter_m
+            d, h = 3 * self.unit_m, self.label_height_m
             self._static = (_line_entity("path", _LINE_STRIP, wp, 2.0, (1.0, 1.0, 1.0, 0.8))
-                            + _sphere_entity("source", wp[0], 3 * d, (0.2, 1.0, 0.2, 0.5), "S")
-                            + _sphere_entity("destination", wp[-1], 3 * d, (1.0, 0.2, 0.2, 0.5), "T")
+                            + _sphere_entity("source", wp[0], d, (0.2, 1.0, 0.2, 0.5), "S", h)
+                            + _sphere_entity("destination", wp[-1], d, (1.0, 0.2, 0.2, 0.5), "T", h)
                             + b"".join(obstacle_entity(k, sh) for k, sh in enumerate(self.obstacles.shapes)))
         return self._prefix("static", t_ns) + self._static

@@ -1,14 +1,21 @@
-"""The streams behind the MCAP recorder: packet-event batches, the guarded output file, TOML and JSON.
+"""The streams behind the MCAP recorder: packet-event batches, the run log's history, the guarded output
+file, TOML and JSON.
 
 :class:`PacketLog` is the medium's observer: it buffers one control step's HELLOs, deliveries and losses
 with a few list appends per broadcast and encodes them as one ``netswarm.PacketBatch`` (packed columns,
 each event with its own time) when the step is logged, so nothing accumulates beyond a step.
+
+:class:`LogHistory` makes the run log readable after a seek. A viewer's log panel shows the ``/log``
+lines it has played through, so after a jump it holds only the latest; ``/log/history`` carries, with
+every new line, the log up to that line (the newest ``keep`` lines, newest first) in one message, and a
+viewer shows the latest message of a topic at any playhead.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections import deque
 from itertools import chain
 from typing import Any, BinaryIO
 
@@ -21,7 +28,7 @@ from netswarm.radio.packets import Hello
 from netswarm.record.pbwire import enc_double, enc_packed
 from netswarm.record.schemas import LOSS_REASONS, PACKET_COLUMNS, PACKET_T
 
-__all__ = ["GuardedFile", "PacketLog", "json_safe", "scenario_toml", "toml_value"]
+__all__ = ["GuardedFile", "LogHistory", "PacketLog", "json_safe", "scenario_toml", "toml_value"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -69,6 +76,29 @@ def json_safe(value: Any) -> Any:
     if isinstance(value, np.generic):
         return json_safe(value.item())
     return value
+
+
+# ------------------------------------------------------------------------------------ the run log
+class LogHistory:
+    """The run log up to now, as one JSON message per new line (``/log/history``).
+
+    Each message is ``{"t_s", "lines", "entries": [{"n", "t_s", "text"}, ...]}``: ``lines`` counts every
+    line so far, ``entries`` holds the newest ``keep`` of them, newest first (so a panel of fixed
+    height shows the latest at the top). Entries are encoded once, so a message costs a join.
+    """
+
+    def __init__(self, keep: int = 200) -> None:
+        self.keep = keep
+        self.lines = 0
+        self._entries: deque[str] = deque(maxlen=keep)
+
+    def add(self, t_s: float, text: str) -> bytes:
+        """Record one line; returns the message that shows the log up to and including it."""
+        self.lines += 1
+        self._entries.appendleft(json.dumps({"n": self.lines, "t_s": t_s, "text": text},
+                                            separators=(",", ":")))
+        head = json.dumps({"t_s": t_s, "lines": self.lines}, separators=(",", ":"))[:-1]
+        return f'{head},"entries":[{",".join(self._entries)}]}}'.encode()
 
 
 # ------------------------------------------------------------------------------------ the file
