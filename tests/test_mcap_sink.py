@@ -64,6 +64,11 @@ def test_log_history_at_every_line_holds_the_whole_log_up_to_it_newest_first(
             lines.append((log_time, msg.message))
         elif topic == "/log/history":
             histories.append((log_time, msg))
+    # Resent with the static scene every 30 sim s for late-joining live viewers: drop the repeats.
+    firsts = [h for k, h in enumerate(histories) if k == 0 or h[1]["lines"] != histories[k - 1][1]["lines"]]
+    assert len(histories) > len(firsts)
+    assert all(h[1] == f[1] for h in histories for f in firsts if f[1]["lines"] == h[1]["lines"])
+    histories = firsts
     assert len(lines) >= 3 and len(histories) == len(lines)
     for k, ((t_line, _), (t_hist, hist)) in enumerate(zip(lines, histories, strict=True)):
         assert t_hist == t_line  # a seek to any time shows the history as of that time

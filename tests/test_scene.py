@@ -59,7 +59,7 @@ def test_robot_entities_have_stable_ids_positions_and_role_colours() -> None:
     assert (f.r, f.g, f.b, f.a) == ROLE_COLOURS[int(Role.FAILED)]
 
 
-def test_labels_are_as_long_as_their_text_and_sit_clear_above_their_robot() -> None:
+def test_labels_are_as_long_as_their_text_and_sit_clear_of_their_robot() -> None:
     su = _scene_update()
     enc = SceneEncoder(12, np.array([[0.0, 0, 0], [500, 0, 0]]), 260.0)
     pos = np.arange(36, dtype=float).reshape(12, 3)
@@ -77,8 +77,9 @@ def test_labels_are_as_long_as_their_text_and_sit_clear_above_their_robot() -> N
     assert t.billboard and not t.scale_invariant  # sized in metres, like the sphere under it
     assert t.font_size == pytest.approx(LABEL_HEIGHT_RD * 260.0)
     radius = 0.5 * ROBOT_DIAMETER_RD * 260.0
-    assert (t.pose.position.x, t.pose.position.z) == (12.0, 14.0)
-    assert t.pose.position.y - 0.5 * t.font_size > 13.0 + radius  # its lower edge clears the sphere
+    assert (t.pose.position.y, t.pose.position.z) == (13.0, 14.0)
+    # Screen-up in the layout's view is +x: the label's lower edge clears the sphere.
+    assert t.pose.position.x - 0.5 * t.font_size > 12.0 + radius
     assert all(e.frame_id == "world" for e in msg.entities)
 
 
@@ -89,7 +90,7 @@ def test_labels_follow_their_robots_and_a_changed_hop_index() -> None:
     hop = np.array([-1, -1, -1])
     enc.labels(1, pos, hop)
     moved = su.FromString(enc.labels(2, pos + 100.0, hop))
-    assert [e.texts[0].pose.position.x for e in moved.entities] == [100.0, 100.0, 100.0]
+    assert [e.texts[0].pose.position.y for e in moved.entities] == [100.0, 100.0, 100.0]
     hop[2] = 4
     changed = su.FromString(enc.labels(3, pos, hop))
     assert {e.id: e.texts[0].text for e in changed.entities} == {"label/0": "0", "label/1": "1",

@@ -150,6 +150,7 @@ class McapRecorder:
             self._live_port = self._bridge.port
         self._packets = PacketLog()
         self._log_history = LogHistory()
+        self._log_history_last: bytes | None = None
         self._rows = ROBOT_ROWS.empty(self.n)
         self._rows["id"] = np.arange(self.n)
         self._prev_keys = np.zeros(0, dtype=np.int64)
@@ -245,7 +246,8 @@ class McapRecorder:
         self.ch_log.log(Log(timestamp=Timestamp(sec=sec, nsec=nsec), level=level, message=text,
                             name="netswarm"), log_time=t_ns)
         self.messages += 1
-        self._emit(self.ch_log_history, self._log_history.add(t_s, text), t_ns)
+        self._log_history_last = self._log_history.add(t_s, text)
+        self._emit(self.ch_log_history, self._log_history_last, t_ns)
 
     # -------------------------------------------------------------------------------- Recorder
     def medium_observer(self) -> MediumObserver | None:
@@ -399,6 +401,8 @@ class McapRecorder:
             # The static scene is resent now and then (not every update) for late-joining live viewers.
             self._next_static_s += STATIC_RESEND_S
             self._emit(self.ch_scene["static"], sc.static(t_ns), t_ns)
+            if self._log_history_last is not None:  # so is the log up to now (no viewer keeps it)
+                self._emit(self.ch_log_history, self._log_history_last, t_ns)
         self._emit(self.ch_scene["robots"], sc.robots(t_ns, pos, snap.role, alive), t_ns)
         self._emit(self.ch_scene["labels"], sc.labels(t_ns, pos, snap.hop_index), t_ns)
         self._emit(self.ch_scene["forces"],

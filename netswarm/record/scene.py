@@ -6,8 +6,9 @@ Topics (each its own toggle in Foxglove's 3-D panel):
   leader, follower, failed), ``ROBOT_DIAMETER_RD`` x Rd across, so the swarm reads at the whole-swarm
   zoom while neighbours at Rd stay well apart;
 * ``/scene/labels`` — one entity per robot (``label/0017``): its id, and its hop index when it has one
-  (``17 h3``), as text sized in metres (``LABEL_HEIGHT_RD`` x Rd) just above the robot, so a label
-  never covers a robot at any zoom and can be hidden on its own;
+  (``17 h3``), as text sized in metres (``LABEL_HEIGHT_RD`` x Rd) just beyond the robot along +x
+  (above it in the layout's top-down view, where +x points up), so a label never covers a robot at
+  any zoom and can be hidden on its own;
 * ``/scene/forces`` — one entity per robot (``force/0017``): arrows for F_G, F_T and F_RS;
 * ``/scene/links/believed`` — the links each robot believes in: a line from the robot to every robot in
   its neighbour table (an entry kept for a robot that has left shows as a link longer than Rc);
@@ -74,7 +75,7 @@ ROLE_COLOURS: dict[int, tuple[float, float, float, float]] = {
 }
 FORCE_COLOURS = {"g": (0.2, 0.4, 1.0, 1.0), "t": (1.0, 0.6, 0.1, 1.0), "rs": (0.1, 0.9, 0.3, 1.0)}
 ROBOT_DIAMETER_RD = 0.35  # robot sphere, in units of Rd: ~91 m at the paper's Rd = 260 m
-LABEL_HEIGHT_RD = 0.25  # label line height (metres, scaled with the view), in units of Rd
+LABEL_HEIGHT_RD = 0.3  # label line height (metres, scaled with the view), in units of Rd: ~78 m
 LABEL_COLOUR = (0.92, 0.92, 0.92, 1.0)
 _FORCE_UNIT_RD = 0.15  # arrow thickness and length cap, in units of Rd (independent of the sphere)
 
@@ -174,12 +175,12 @@ def _line_entity(entity_id: str, kind: int, points: FloatArray, thickness_px: fl
 
 def _sphere_entity(entity_id: str, at: FloatArray, diameter_m: float,
                    rgba: tuple[float, float, float, float], label: str, label_height_m: float) -> bytes:
-    """A sphere with a label sized in metres just above it (clear of it at every zoom)."""
+    """A sphere with a label sized in metres just beyond it along +x (clear of it at every zoom)."""
     size = enc_double(1, diameter_m) + enc_double(2, diameter_m) + enc_double(3, diameter_m)
     sphere = (enc_bytes(1, _pose_bytes(*at.tolist())) + enc_bytes(2, size)
               + enc_bytes(3, _color_bytes(rgba)))
     above = 0.5 * diameter_m + 0.6 * label_height_m
-    text = (enc_bytes(1, _pose_bytes(at[0], at[1] + above, at[2])) + enc_bool(2, True)
+    text = (enc_bytes(1, _pose_bytes(at[0] + above, at[1], at[2])) + enc_bool(2, True)
             + enc_double(3, label_height_m) + enc_bool(4, False) + enc_bytes(5, _color_bytes(LABEL_COLOUR))
             + enc_string(6, label))
     entity = (enc_string(_SE_FRAME, FRAME) + enc_string(_SE_ID, entity_id)
@@ -211,7 +212,8 @@ class SceneEncoder:
         self.diameter_m = ROBOT_DIAMETER_RD * desired_m
         self.unit_m = _FORCE_UNIT_RD * desired_m
         self.label_height_m = LABEL_HEIGHT_RD * desired_m
-        # Label centre above the robot's: clear of the sphere by a tenth of a line.
+        # Label centre beyond the robot's along +x, screen-up in the layout's top-down view
+        # (analysis/foxglove_layout.json, thetaOffset 90): clear of the sphere by a tenth of a line.
         self.label_offset_m = 0.5 * self.diameter_m + 0.6 * self.label_height_m
         ids = [f"{i:0{digits}d}" for i in range(n_robots)]
         robot = Row((RowField("frame_id", _SE_FRAME, f"string:{len(FRAME)}"),
@@ -284,14 +286,14 @@ class SceneEncoder:
         return layout
 
     def labels(self, t_ns: int, pos: FloatArray, hop: IntArray) -> bytes:
-        """Each robot's id (and hop index, if it has one) just above it, as long as its text."""
+        """Each robot's id (and hop index, if it has one) just beyond it along +x, as long as its text."""
         if self._label_hop is None or not np.array_equal(hop, self._label_hop):
             self._label_groups = self._label_rows(hop)
             self._label_hop = hop.copy()
         out = [self._prefix("labels", t_ns)]
         for idx, rows in self._label_groups:
-            rows["text.pose.position.x"] = pos[idx, 0]
-            rows["text.pose.position.y"] = pos[idx, 1] + self.label_offset_m
+            rows["text.pose.position.x"] = pos[idx, 0] + self.label_offset_m
+            rows["text.pose.position.y"] = pos[idx, 1]
             rows["text.pose.position.z"] = pos[idx, 2]
             out.append(rows.tobytes())
         return b"".join(out)
