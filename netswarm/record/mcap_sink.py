@@ -7,8 +7,10 @@ and every event inside a batch keeps its own time.
 
 Topics. ``/robots/state`` (netswarm.RobotStates), ``/radio/packets`` (netswarm.PacketBatch),
 ``/tables/changes`` (netswarm.TableBatch) — see :mod:`netswarm.record.schemas`; ``/swarm/summary``
-(JSON: connectivity, delivery ratio, travel progress, one message per step, for plots); ``/events``
-(JSON run events: start, travel_start, arrived, end with the metrics); ``/log`` (foxglove.Log);
+(JSON: connectivity, delivery ratio, travel progress, speeds, staleness, one message per step, for
+plots); ``/events`` (JSON run events: start, travel_start, arrived, end with the metrics); ``/log``
+(foxglove.Log) and ``/log/history`` (JSON: the log up to each new line, for viewing after a seek; see
+:class:`netswarm.record.streams.LogHistory`);
 ``/tf`` (foxglove.FrameTransform ``world`` -> ``swarm``, the swarm's centroid) and the
 ``foxglove.SceneUpdate`` topics of :mod:`netswarm.record.scene`, at ``scene_rate_hz`` of sim time.
 
@@ -25,7 +27,10 @@ record of the failure is dropped, so the one-line error is all a user sees. Noth
 event in memory: buffers hold one control step.
 
 Live. With a :class:`LiveOptions`, the same channels are served over the Foxglove WebSocket protocol
-(foxglove-sdk's server, 127.0.0.1 unless told otherwise) and the run is paced at ``speed`` x real time.
+and the run is paced at ``speed`` x real time. foxglove-sdk's server listens on a free loopback port
+behind a :class:`netswarm.record.live_bridge.SubprotocolBridge` on the asked address (127.0.0.1:8765
+unless told otherwise), which lets clients of either subprotocol name in (``foxglove.sdk.v1``: Foxglove
+with the SDK; ``foxglove.websocket.v1``: Lichtblick and older Foxglove).
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ from netswarm.geometry.paths import build_path
 from netswarm.protocol.neighbours import TableChanges
 from netswarm.radio.medium import MediumObserver
 from netswarm.record.errors import RecordingError
+from netswarm.record.live_bridge import SubprotocolBridge
 from netswarm.record.pbwire import enc_bool, enc_double, enc_packed, enc_varint_field
 from netswarm.record.recorder import StepSnapshot
 from netswarm.record.scene import SceneEncoder
@@ -78,7 +84,7 @@ from netswarm.record.schemas import (
     TABLE_ENTRIES,
     TABLE_T,
 )
-from netswarm.record.streams import GuardedFile, PacketLog, json_safe, scenario_toml
+from netswarm.record.streams import GuardedFile, LogHistory, PacketLog, json_safe, scenario_toml
 
 __all__ = ["EPOCH_NS", "LiveOptions", "McapRecorder", "RecordingError", "incomplete_path", "to_ns"]
 
@@ -133,6 +139,8 @@ class McapRecorder:
         self._file: GuardedFile | None = None
         self._writer: Any = None
         self._server: Any = None
+        self._bridge: SubprotocolBridge | None = None
+        self._live_port: int | None = None
         self.final_path: Path | None = None
         self._closed = False
         try:
@@ -141,15 +149,23 @@ class McapRecorder:
             self._channels()
             if live is not None:
                 try:
-                    self._server = foxglove.start_server(name="netswarm", host=live.host, port=live.port,
+                    # The user's address is the bridge's; the SDK server sits behind it on loopback.
+                    self._bridge = SubprotocolBridge(live.host, live.port, backend_port=0)
+                    self._server = foxglove.start_server(name="netswarm", host="127.0.0.1", port=0,
                                                          context=self.ctx)
-                except RuntimeError as err:  # address in use, unknown host, ...
-                    raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({err})",
+                except (OSError, OverflowError, RuntimeError) as err:  # address in use, unknown host, ...
+                    detail = getattr(err, "strerror", None) or str(err)
+                    raise RecordingError(f"--live: cannot serve on {live.host}:{live.port} ({detail})",
                                          True) from None
+                self._bridge.backend_port = int(self._server.port)
+                self._bridge.start()
+                self._live_port = self._bridge.port
         except BaseException:  # nothing is left behind by a recorder that never started (Ctrl-C too)
             self.abandon()
             raise
         self._packets = PacketLog()
+        self._log_history = LogHistory()
+        self._log_history_last: bytes | None = None
         self._rows = ROBOT_ROWS.empty(self.n)
         self._rows["id"] = np.arange(self.n)
         self._prev_keys = np.zeros(0, dtype=np.int64)
@@ -216,6 +232,7 @@ class McapRecorder:
         self.ch_summary = foxglove.Channel("/swarm/summary", context=ctx, schema=_SUMMARY_SCHEMA)
         self.ch_events = foxglove.Channel("/events", context=ctx, schema=_EVENT_SCHEMA)
         self.ch_log = LogChannel("/log", context=ctx)
+        self.ch_log_history = foxglove.Channel("/log/history", context=ctx, schema=_LOG_HISTORY_SCHEMA)
         self.ch_tf = FrameTransformChannel("/tf", context=ctx)
         # The scene topics carry SceneUpdate bytes encoded by netswarm.record.scene against the SDK's
         # own foxglove.SceneUpdate schema, taken from a throwaway typed channel.
@@ -224,14 +241,15 @@ class McapRecorder:
         assert su_schema is not None
         self.ch_scene = {
             key: foxglove.Channel(topic, message_encoding="protobuf", schema=su_schema, context=ctx)
-            for key, topic in (("robots", "/scene/robots"), ("forces", "/scene/forces"),
+            for key, topic in (("robots", "/scene/robots"), ("labels", "/scene/labels"),
+                               ("forces", "/scene/forces"),
                                ("believed", "/scene/links/believed"), ("true", "/scene/links/true"),
                                ("static", "/scene/static"))
         }
 
     @property
     def live_port(self) -> int | None:
-        return int(self._server.port) if self._server is not None else None
+        return self._live_port
 
     # -------------------------------------------------------------------------------- output
     def _emit(self, channel: Any, data: bytes, t_ns: int) -> None:
@@ -255,6 +273,8 @@ class McapRecorder:
         self.ch_log.log(Log(timestamp=Timestamp(sec=sec, nsec=nsec), level=level, message=text,
                             name="netswarm"), log_time=t_ns)
         self.messages += 1
+        self._log_history_last = self._log_history.add(t_s, text)
+        self._emit(self.ch_log_history, self._log_history_last, t_ns)
 
     # -------------------------------------------------------------------------------- Recorder
     def medium_observer(self) -> MediumObserver | None:
@@ -325,7 +345,7 @@ class McapRecorder:
                 + enc_bool(ROBOT_STATES_CONNECTED, snap.connected))
         self._emit(self.ch_state, head + r.tobytes(), t_ns)
 
-        self._emit_json(self.ch_summary, self._summary(snap, age), t_ns)
+        self._emit_json(self.ch_summary, self._summary(snap, age, r["speed_mps"]), t_ns)
         if t_s + 1e-9 >= self._next_scene_s:
             self._next_scene_s += self.scene_period_s
             self._scene_update(snap, t_ns)
@@ -370,7 +390,7 @@ class McapRecorder:
         out.append(enc_double(TABLE_AGE_MAX, float(age.max()) if age.shape[0] else 0.0))
         return b"".join(out)
 
-    def _summary(self, snap: StepSnapshot, age: FloatArray) -> dict[str, Any]:
+    def _summary(self, snap: StepSnapshot, age: FloatArray, speed: FloatArray) -> dict[str, Any]:
         # The delivery ratio is cumulative over every packet logged so far, as the run's metric is.
         alive = snap.alive
         n_alive = int(alive.sum())
@@ -388,6 +408,9 @@ class McapRecorder:
             "true_links": int(snap.true_src.shape[0] // 2), "believed_links": snap.table.size,
             "delivery_ratio": pk.delivered_total / in_range if in_range else 1.0,
             "table_age_mean_s": float(age.mean()) if age.shape[0] else 0.0,
+            "table_age_max_s": float(age.max()) if age.shape[0] else 0.0,
+            "mean_speed_mps": float(speed[alive].mean()) if n_alive else 0.0,
+            "max_speed_mps": float(speed[alive].max()) if n_alive else 0.0,
         }
 
     def _scene_update(self, snap: StepSnapshot, t_ns: int) -> None:
@@ -405,7 +428,10 @@ class McapRecorder:
             # The static scene is resent now and then (not every update) for late-joining live viewers.
             self._next_static_s += STATIC_RESEND_S
             self._emit(self.ch_scene["static"], sc.static(t_ns), t_ns)
-        self._emit(self.ch_scene["robots"], sc.robots(t_ns, pos, snap.role, snap.hop_index, alive), t_ns)
+            if self._log_history_last is not None:  # so is the log up to now (no viewer keeps it)
+                self._emit(self.ch_log_history, self._log_history_last, t_ns)
+        self._emit(self.ch_scene["robots"], sc.robots(t_ns, pos, snap.role, alive), t_ns)
+        self._emit(self.ch_scene["labels"], sc.labels(t_ns, pos, snap.hop_index), t_ns)
         self._emit(self.ch_scene["forces"],
                    sc.forces(t_ns, pos, snap.f_guidance, snap.f_topology, snap.f_resultant, alive), t_ns)
         view = snap.table
@@ -469,8 +495,7 @@ class McapRecorder:
             self._unquiet()
 
     def _finish(self, complete: bool, reason: str) -> Path | None:
-        if self._server is not None:
-            self._server.stop()
+        self._stop_live()
         if self._writer is None or self._tmp is None or self.target is None:
             return None
         failed: BaseException | None = None
@@ -494,8 +519,7 @@ class McapRecorder:
     def abandon(self) -> None:
         """Drop the temporary file without finishing it (the write itself failed)."""
         self._closed = True
-        if self._server is not None:
-            self._server.stop()
+        self._stop_live()
         if self._writer is not None:
             with contextlib.suppress(OSError, RuntimeError):
                 self._writer.close()
@@ -510,6 +534,14 @@ class McapRecorder:
         if self._quiet is not None:
             logging.getLogger(_SDK_LOGGER).removeFilter(self._quiet)
             self._quiet = None
+
+    def _stop_live(self) -> None:
+        if self._bridge is not None:
+            self._bridge.stop()
+            self._bridge = None
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
 
     def __enter__(self) -> McapRecorder:
         return self
@@ -568,7 +600,14 @@ _SUMMARY_SCHEMA: dict[str, Any] = {
     "title": "netswarm.SwarmSummary", "type": "object",
     "properties": {k: {"type": "number"} for k in (
         "t_s", "connected", "alive", "arrived", "arrived_fraction", "travel_progress", "true_links",
-        "believed_links", "delivery_ratio", "table_age_mean_s")} | {"travelling": {"type": "boolean"}},
+        "believed_links", "delivery_ratio", "table_age_mean_s", "table_age_max_s", "mean_speed_mps",
+        "max_speed_mps")} | {"travelling": {"type": "boolean"}},
+}
+_LOG_HISTORY_SCHEMA: dict[str, Any] = {
+    "title": "netswarm.LogHistory", "type": "object",
+    "properties": {"t_s": {"type": "number"}, "lines": {"type": "integer"},
+                   "entries": {"type": "array", "items": {"type": "object", "properties": {
+                       "n": {"type": "integer"}, "t_s": {"type": "number"}, "text": {"type": "string"}}}}},
 }
 _EVENT_SCHEMA: dict[str, Any] = {
     "title": "netswarm.RunEvent", "type": "object",
