@@ -31,7 +31,7 @@ import argparse
 import math
 import sys
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -196,6 +196,18 @@ def _channel(r: Row) -> str:
     return str(p(r, "radio.channel", "hello"))
 
 
+def _channels(rows: list[Row]) -> list[str]:
+    """The channels present in ``rows``, ideal information first."""
+    return [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+
+
+def _by_path(rows: list[Row], channel: str) -> Iterator[tuple[int, str, list[Row], list[int]]]:
+    """(row index, path, that channel's rows on the path, their N values) for each path of the figure."""
+    for i, path in enumerate(PATHS):
+        sel = [r for r in rows if p(r, "path.kind") == path and _channel(r) == channel]
+        yield i, path, sel, sorted({_n_of(r) for r in sel})
+
+
 # Fig. 8's extra panels: what the swarm did along P, beside the paper's distance-based metrics.
 PROGRESS = (("travel_efficiency_progress", "E_ff on progress along P"),
             ("travel_distance_to_t_m", "distance travelled + left to T (m)"))
@@ -206,7 +218,7 @@ def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
     plt = _plt()
     fig, axes = plt.subplots(1, 6, figsize=(24, 3.8))
     ns = sorted({_n_of(r) for r in rows})
-    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    channels = _channels(rows)
     table: list[list[Any]] = []
     for channel in channels:
         for path in PATHS:
@@ -249,11 +261,9 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
     plt = _plt()
     fig, axes = plt.subplots(3, 4, figsize=(16, 10))
     table: list[list[Any]] = []
-    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    channels = _channels(rows)
     for channel in channels:
-        for i, path in enumerate(PATHS):
-            sel = [r for r in rows if p(r, "path.kind") == path and _channel(r) == channel]
-            ns = sorted({_n_of(r) for r in sel})
+        for i, path, sel, ns in _by_path(rows, channel):
             per: dict[str, dict[str, dict[Any, Estimate]]] = {}
             of: dict[str, list[Row]] = {}
             for k, strategy in enumerate(("hierarchical", "egalitarian")):
@@ -310,7 +320,7 @@ def fig10b(rows: list[Row], out: Path, summary: Summary) -> Path:
     """E_oa against N per D, both readings; ideal information in the left panel, the 1 Hz channel in the
     middle one (when the store has it)."""
     plt = _plt()
-    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    channels = _channels(rows)
     fig, axes = plt.subplots(1, len(channels) + 1, figsize=(5.5 * (len(channels) + 1), 4), squeeze=False)
     ns = sorted({_n_of(r) for r in rows})
     ds = sorted({float(p(r, "obstacles.detection_range_m")) for r in rows})
@@ -358,11 +368,9 @@ def fig11(rows: list[Row], out: Path, summary: Summary) -> Path:
     fig, axes = plt.subplots(3, 4, figsize=(16, 10))
     table: list[list[Any]] = []
     nan = Estimate(math.nan, math.nan, 0)
-    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    channels = _channels(rows)
     for channel in channels:
-        for i, path in enumerate(PATHS):
-            sel = [r for r in rows if p(r, "path.kind") == path and _channel(r) == channel]
-            ns = sorted({_n_of(r) for r in sel})
+        for i, path, sel, ns in _by_path(rows, channel):
             per: dict[str, dict[str, dict[Any, Estimate]]] = {}
             for k, g in enumerate(("no GPS error", "GPS error 0-5 m")):
                 g_rows = [r for r in sel if _gps(r) == g]
@@ -405,7 +413,7 @@ def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))
     nan = Estimate(math.nan, math.nan, 0)
     ns = sorted({_n_of(r) for r in rows})
-    channels = [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
+    channels = _channels(rows)
     table_a: list[list[Any]] = []
     table_b: list[list[Any]] = []
     for channel in channels:

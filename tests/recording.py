@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -41,3 +42,25 @@ def decoded_messages(path: Path) -> Iterator[tuple[str, str, int, Any]]:
                 assert decoder is not None, channel.topic
                 decoded = decoder(message.data)
             yield channel.topic, schema.name, message.log_time, decoded
+
+
+class FullDisk:
+    """A file whose writes fail with ENOSPC once ``limit`` bytes are written (for the full-disk tests)."""
+
+    def __init__(self, fh: Any, limit: int) -> None:
+        self.fh, self.limit, self.n = fh, limit, 0
+
+    def write(self, data: bytes) -> int:
+        self.n += len(data)
+        if self.n > self.limit:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return int(self.fh.write(data))
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return int(self.fh.seek(offset, whence))
+
+    def flush(self) -> None:
+        self.fh.flush()
+
+    def close(self) -> None:
+        self.fh.close()

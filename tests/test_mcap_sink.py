@@ -3,7 +3,6 @@ is atomic, an interrupted run is kept and marked incomplete, write failures leav
 
 from __future__ import annotations
 
-import errno
 import json
 import signal
 import subprocess
@@ -23,7 +22,7 @@ from netswarm.record.mcap_sink import EPOCH_NS, McapRecorder, incomplete_path, t
 from netswarm.record.replay import read_metadata
 from netswarm.record.streams import LogHistory
 from netswarm.sim import RunResult, run
-from tests.recording import decoded_messages, small_scenario
+from tests.recording import FullDisk, decoded_messages, small_scenario
 
 
 @pytest.fixture(scope="module")
@@ -185,34 +184,12 @@ def test_unusable_path_is_refused_before_the_run(tmp_path: Path) -> None:
     assert info.value.bad_input
 
 
-class _FullDisk:
-    """A file whose writes fail with ENOSPC once ``limit`` bytes are written."""
-
-    def __init__(self, fh: Any, limit: int) -> None:
-        self.fh, self.limit, self.n = fh, limit, 0
-
-    def write(self, data: bytes) -> int:
-        self.n += len(data)
-        if self.n > self.limit:
-            raise OSError(errno.ENOSPC, "No space left on device")
-        return int(self.fh.write(data))
-
-    def seek(self, offset: int, whence: int = 0) -> int:
-        return int(self.fh.seek(offset, whence))
-
-    def flush(self) -> None:
-        self.fh.flush()
-
-    def close(self) -> None:
-        self.fh.close()
-
-
 def test_full_disk_stops_the_run_and_removes_the_partial_file(tmp_path: Path) -> None:
     target = tmp_path / "full.mcap"
     sc = small_scenario(run={"max_time_s": 400.0})
     rec = McapRecorder(sc, sc.seed, path=target)
     assert rec._file is not None
-    rec._file.fh = _FullDisk(rec._file.fh, 200_000)  # type: ignore[assignment]
+    rec._file.fh = FullDisk(rec._file.fh, 200_000)  # type: ignore[assignment]
     with pytest.raises(RecordingError, match="No space left") as info, rec:
         run(sc, recorder=rec)
     assert not info.value.bad_input

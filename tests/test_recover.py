@@ -5,7 +5,6 @@ leaves one line on stderr and a whole file (or none)."""
 
 from __future__ import annotations
 
-import errno
 import json
 import logging
 import os
@@ -28,7 +27,7 @@ from netswarm.record.mcap_sink import McapRecorder
 from netswarm.record.recover import default_output, recover
 from netswarm.record.replay import UNKNOWN_BEFORE_END, metrics_equal, metrics_from_log, read_metadata
 from netswarm.sim import run
-from tests.recording import decoded_messages, small_scenario
+from tests.recording import FullDisk, decoded_messages, small_scenario
 
 ROOT = Path(netswarm.__file__).resolve().parents[1]
 CLI = "import sys; from netswarm.cli import main; raise SystemExit(main(sys.argv[1:]))"
@@ -218,26 +217,6 @@ def test_metrics_of_a_log_cut_after_some_arrivals_claim_no_arrival_or_travel_tim
 
 
 # ------------------------------------------------------------------------------- failed writes
-class _FullDisk:
-    """The file under the recorder's GuardedFile, failing with ENOSPC past ``limit`` bytes."""
-
-    def __init__(self, fh: Any, limit: int) -> None:
-        self.fh, self.limit, self.n = fh, limit, 0
-
-    def write(self, data: bytes) -> int:
-        self.n += len(data)
-        if self.n > self.limit:
-            raise OSError(errno.ENOSPC, "No space left on device")
-        return int(self.fh.write(data))
-
-    def seek(self, offset: int, whence: int = 0) -> int:
-        return int(self.fh.seek(offset, whence))
-
-    def flush(self) -> None:
-        self.fh.flush()
-
-    def close(self) -> None:
-        self.fh.close()
 
 
 SHORT_TOML = LONG_TOML.replace("10000.0", "1500.0").replace("n_robots = 10", "n_robots = 5")
@@ -251,7 +230,7 @@ def test_a_full_disk_prints_exactly_one_line_on_stderr_and_leaves_no_file(
     from netswarm.record import streams
 
     wrap = streams.GuardedFile.__init__
-    monkeypatch.setattr(streams.GuardedFile, "__init__", lambda self, fh: wrap(self, _FullDisk(fh, limit)))
+    monkeypatch.setattr(streams.GuardedFile, "__init__", lambda self, fh: wrap(self, FullDisk(fh, limit)))
     scenario = tmp_path / "s.toml"
     scenario.write_text(SHORT_TOML)
     out = tmp_path / "out"
