@@ -201,6 +201,20 @@ def _channels(rows: list[Row]) -> list[str]:
     return [c for c in ("ideal", "hello") if any(_channel(r) == c for r in rows)]
 
 
+def _line_style(channel: str) -> str:
+    """Ideal information solid, the 1 Hz channel dashed, in every figure that shows both."""
+    return "-" if channel == "ideal" else "--"
+
+
+def _motion_panels(axes_row: Any, ests: dict[str, dict[Any, Estimate]], ns: Sequence[int], label: str,
+                   path: str, channel: str, colour: str) -> None:
+    """One series per MOTION metric along a row of panels (Figs. 9 and 11)."""
+    for ax, (m, title) in zip(axes_row, MOTION, strict=True):
+        _series(ax, ests[m], ns, f"{label} ({channel})", color=colour, ls=_line_style(channel))
+        ax.set_title(f"{path}: {title}")
+        ax.set_xlabel("N")
+
+
 def _by_path(rows: list[Row], channel: str) -> Iterator[tuple[int, str, list[Row], list[int]]]:
     """(row index, path, that channel's rows on the path, their N values) for each path of the figure."""
     for i, path in enumerate(PATHS):
@@ -226,7 +240,7 @@ def fig8(rows: list[Row], out: Path, summary: Summary) -> Path:
             ests = {m: group(sel, _n_of, m) for m, _ in (*MOTION, *PROGRESS, ("topology_stability", ""))}
             for ax, (m, label) in zip(axes, (*MOTION, *PROGRESS), strict=True):
                 _series(ax, ests[m], ns, f"{path} ({channel})", color=PATH_COLOURS[path],
-                        ls="-" if channel == "ideal" else "--")
+                        ls=_line_style(channel))
                 ax.set_xlabel("N")
                 ax.set_title(label)
             nan = Estimate(math.nan, math.nan, 0)
@@ -274,11 +288,7 @@ def fig9(rows: list[Row], out: Path, summary: Summary, *, name: str = "fig9",
                 done = [r for r in s_rows if r["arrived_fraction"] == 1.0]
                 per[strategy] = {m: group(done, _n_of, m) for m, _ in MOTION}
                 per[strategy]["arrived"] = group(s_rows, _n_of, lambda r: float(r["arrived_fraction"] == 1.0))
-                for ax, (m, label) in zip(axes[i], MOTION, strict=True):
-                    _series(ax, per[strategy][m], ns, f"{strategy} ({channel})", color=f"C{k}",
-                            ls="-" if channel == "ideal" else "--")
-                    ax.set_title(f"{path}: {label}")
-                    ax.set_xlabel("N")
+                _motion_panels(axes[i], per[strategy], ns, strategy, path, channel, f"C{k}")
             axes[i][0].legend(fontsize=7)
             for ax in axes[i][:2]:
                 # Egalitarian times and distances run from ~1x to ~50x the hierarchical ones.
@@ -337,7 +347,7 @@ def fig10b(rows: list[Row], out: Path, summary: Summary) -> Path:
             _series(ax, eoa, ns, f"D = {d:.0f} m, walker", color=f"C{k}")
             _series(ax, swarm, ns, f"D = {d:.0f} m, whole swarm", ls="--", marker="s", color=f"C{k}")
             _series(axes[0][-1], group(sel, _n_of, "member_loss"), ns, f"D = {d:.0f} m ({channel})",
-                    color=f"C{k}", ls="-" if channel == "ideal" else "--")
+                    color=f"C{k}", ls=_line_style(channel))
             for n in ns:
                 nsel = [r for r in sel if _n_of(r) == n]
                 table.append([channel, f"{d:.0f}", n, eoa.get(n, nan), swarm.get(n, nan),
@@ -375,11 +385,7 @@ def fig11(rows: list[Row], out: Path, summary: Summary) -> Path:
             for k, g in enumerate(("no GPS error", "GPS error 0-5 m")):
                 g_rows = [r for r in sel if _gps(r) == g]
                 per[g] = {m: group(g_rows, _n_of, m) for m, _ in MOTION}
-                for ax, (m, label) in zip(axes[i], MOTION, strict=True):
-                    _series(ax, per[g][m], ns, f"{g} ({channel})", color=f"C{k}",
-                            ls="-" if channel == "ideal" else "--")
-                    ax.set_title(f"{path}: {label}")
-                    ax.set_xlabel("N")
+                _motion_panels(axes[i], per[g], ns, g, path, channel, f"C{k}")
             axes[i][0].legend(fontsize=7)
             for n in ns:
                 row: list[Any] = [channel, path, n]
@@ -417,7 +423,7 @@ def fig13(rows: list[Row], out: Path, summary: Summary) -> Path:
     table_a: list[list[Any]] = []
     table_b: list[list[Any]] = []
     for channel in channels:
-        ls = "-" if channel == "ideal" else "--"
+        ls = _line_style(channel)
         obs = [r for r in rows if _obstacle13(r) and _channel(r) == channel]
         st = {a: group([r for r in obs if _adaptive(r) == a], _n_of, "topology_stability")
               for a in (True, False)}
