@@ -282,6 +282,7 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
 
 
 def _cmd_recover(args: argparse.Namespace) -> int:
+    from netswarm.outputs import check_output_file
     from netswarm.record.errors import LogError
     from netswarm.record.recover import default_output, recover
 
@@ -290,8 +291,7 @@ def _cmd_recover(args: argparse.Namespace) -> int:
         raise LogError(f"{args.file}: no such file")
     if out.exists():
         raise LogError(f"-o: {out} exists; remove it or name another output")
-    if not out.parent.is_dir():
-        raise LogError(f"-o: directory {out.parent} does not exist")
+    check_output_file(out, "-o")  # the output rule every command shares
     rep = recover(args.file, out)
     lost = f"; stopped at {rep.stopped}, {rep.lost_bytes:,} bytes unread" if rep.stopped else ""
     salvaged = f" ({rep.salvaged:,} from an unfinished chunk)" if rep.salvaged else ""

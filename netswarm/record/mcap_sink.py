@@ -62,6 +62,7 @@ from netswarm import __version__
 from netswarm.config import Scenario
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
+from netswarm.outputs import new_file_mode
 from netswarm.protocol.neighbours import TableChanges
 from netswarm.radio.medium import MediumObserver
 from netswarm.record.errors import RecordingError
@@ -196,9 +197,7 @@ class McapRecorder:
             raise RecordingError(f"--mcap: cannot write in {parent} ({err.strerror})", True) from None
         self._tmp = Path(tmp)
         # mkstemp creates the file 0600; give the log the permissions any new file would get.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, new_file_mode())
         self._file = GuardedFile(os.fdopen(fd, "wb"))
         self._quiet = _SdkWriteFailureFilter(self._file)
         logging.getLogger(_SDK_LOGGER).addFilter(self._quiet)

@@ -31,6 +31,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from netswarm import __version__
+from netswarm.outputs import new_file_mode
 from netswarm.record.errors import LogError, RecordingError
 from netswarm.record.schemas import MCAP_MAGIC, RECOVERY_RECORD, START_RECORD
 
@@ -248,9 +249,7 @@ def recover(source: Path, output: Path) -> Recovery:
         except OSError as err:
             raise LogError(f"{output.parent}: cannot write ({err.strerror})") from None
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
+            os.chmod(tmp, new_file_mode())
             with os.fdopen(tfd, "wb") as out:
                 writer = Writer(out, compression=CompressionType.ZSTD, use_summary_offsets=False)
                 library = f"{header.library} (recovered by netswarm {__version__})".strip()
