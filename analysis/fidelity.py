@@ -20,6 +20,7 @@ import argparse
 import math
 import sys
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,26 @@ CHANNELS = ("ideal", "hello")
 
 def _p(r: Row, key: str, default: Any = None) -> Any:
     return r["params"].get(key, default)
+
+
+def _path(r: Row) -> str:
+    return str(_p(r, "path.kind"))
+
+
+def _n(r: Row) -> int:
+    return int(_p(r, "swarm.n_robots"))
+
+
+def _adaptive(r: Row) -> bool:
+    return bool(_p(r, "adaptive.enabled", True))
+
+
+def _cells(rows: list[Row], *keys: Callable[[Row], Any]) -> dict[tuple[Any, ...], list[Row]]:
+    """The rows of each table cell: grouped by channel, then by each of ``keys`` in turn."""
+    cells: dict[tuple[Any, ...], list[Row]] = defaultdict(list)
+    for r in rows:
+        cells[(_p(r, "radio.channel", "hello"), *(key(r) for key in keys))].append(r)
+    return cells
 
 
 def _count(rows: list[Row], pred: Any) -> int:
@@ -54,9 +75,7 @@ def fig8(rows: list[Row]) -> str:
     out = ["| channel | path | N | T (s) | E_ff | E_ff progress | L (m) | L + left (m) | L_var | all arrived "
            "| member loss | ever split | init not biconn. |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    cells: dict[tuple[str, str, int], list[Row]] = defaultdict(list)
-    for r in rows:
-        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"))].append(r)
+    cells = _cells(rows, _path, _n)
     for ch in CHANNELS:
         for path in PATHS:
             for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
@@ -103,10 +122,7 @@ def fig5(rows: list[Row]) -> str:
 
 def fig13b(rows: list[Row]) -> str:
     out = ["| channel | path | N | T adaptive (s) | T fixed (s) | time saved |", "|---|---|---|---|---|---|"]
-    cells: dict[tuple[str, str, int, bool], list[Row]] = defaultdict(list)
-    for r in rows:
-        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"),
-               bool(_p(r, "adaptive.enabled", True)))].append(r)
+    cells = _cells(rows, _path, _n, _adaptive)
     for ch in CHANNELS:
         for path in PATHS:
             for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
@@ -123,10 +139,7 @@ def fig13b(rows: list[Row]) -> str:
 def fig11(rows: list[Row]) -> str:
     out = ["| channel | path | N | T no error (s) | T 0-5 m error (s) | T change | E_ff progress change |",
            "|---|---|---|---|---|---|---|"]
-    cells: dict[tuple[str, str, int, str], list[Row]] = defaultdict(list)
-    for r in rows:
-        gps = _p(r, "faults.gps", {"kind": "none"})["kind"]
-        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"), gps)].append(r)
+    cells = _cells(rows, _path, _n, lambda r: _p(r, "faults.gps", {"kind": "none"})["kind"])
     for ch in CHANNELS:
         for path in PATHS:
             for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
@@ -145,10 +158,7 @@ def fig9(rows: list[Row]) -> str:
            "| T hier (s) | T egal (s) | T saved (s) | L saved (m) | E_ff hier | E_ff egal | E_ff gain "
            "| member loss h / e |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    cells: dict[tuple[str, str, int, str], list[Row]] = defaultdict(list)
-    for r in rows:
-        cells[(_p(r, "radio.channel", "hello"), _p(r, "path.kind"), _p(r, "swarm.n_robots"),
-               _p(r, "leader.strategy"))].append(r)
+    cells = _cells(rows, _path, _n, lambda r: _p(r, "leader.strategy"))
     for ch in CHANNELS:
         for path in PATHS:
             for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
@@ -173,10 +183,7 @@ def fig9(rows: list[Row]) -> str:
 def fig10b(rows: list[Row]) -> str:
     out = ["| channel | D (m) | N | runs | E_oa walker | E_oa whole swarm | runs with E_oa | inside (max) "
            "| member loss (max) | all arrived |", "|---|---|---|---|---|---|---|---|---|---|"]
-    cells: dict[tuple[str, float, int], list[Row]] = defaultdict(list)
-    for r in rows:
-        cells[(_p(r, "radio.channel", "hello"), float(_p(r, "obstacles.detection_range_m")),
-               _p(r, "swarm.n_robots"))].append(r)
+    cells = _cells(rows, lambda r: float(_p(r, "obstacles.detection_range_m")), _n)
     for ch, d, n in sorted(cells, key=lambda k: (CHANNELS.index(k[0]), k[1], k[2])):
         c = cells[(ch, d, n)]
         with_eoa = _count(c, lambda r: r.get("obstacle_efficiency") is not None
@@ -193,10 +200,7 @@ def fig13a(rows: list[Row]) -> str:
     out = ["| channel | N | runs a / f | S_ta adaptive | S_ta fixed | S_ta bypass adaptive "
            "| S_ta bypass fixed | E_oa walker adaptive | E_oa walker fixed | member loss (max) |",
            "|---|---|---|---|---|---|---|---|---|---|"]
-    cells: dict[tuple[str, int, bool], list[Row]] = defaultdict(list)
-    for r in rows:
-        cells[(_p(r, "radio.channel", "hello"), _p(r, "swarm.n_robots"),
-               bool(_p(r, "adaptive.enabled", True)))].append(r)
+    cells = _cells(rows, _n, _adaptive)
     for ch in CHANNELS:
         for n in sorted({k[1] for k in cells if k[0] == ch}):
             a, f = cells[(ch, n, True)], cells[(ch, n, False)]
