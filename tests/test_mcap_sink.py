@@ -237,11 +237,11 @@ def test_log_history_keeps_the_newest_lines_and_counts_them_all() -> None:
                               {"n": 3, "t_s": 3.0, "text": "line 2"}]
 
 
-def test_summary_ratios_are_null_until_defined_then_numbers(recorded: tuple[Path, RunResult]) -> None:
+def test_summary_ratios_are_absent_until_defined_then_numbers(recorded: tuple[Path, RunResult]) -> None:
     # Before any HELLO was in range there is no delivery ratio, and with empty tables no entry age:
-    # a null (a gap in the plot), never a made-up 1.0 or 0 s.
+    # the field is absent (a gap in the plot), never a made-up 1.0 or 0 s.
     path, _ = recorded
     summaries = [m for topic, _, _, m in decoded_messages(path) if topic == "/swarm/summary"]
     first, last = min(summaries, key=lambda m: m["t_s"]), max(summaries, key=lambda m: m["t_s"])
-    assert first["delivery_ratio"] is None and first["table_age_mean_s"] is None
+    assert "delivery_ratio" not in first and "table_age_mean_s" not in first
     assert 0.0 < last["delivery_ratio"] <= 1.0 and last["table_age_max_s"] >= last["table_age_mean_s"] > 0.0

@@ -399,19 +399,23 @@ class McapRecorder:
         k = max(1, self._waypoints.shape[0] - 1)
         # Progress of a robot: the fraction of the path's legs behind it (1 once it has arrived).
         progress = np.where(snap.arrived, 1.0, np.clip((wp - 1) / k, 0.0, 1.0))
-        return {
+        summary: dict[str, Any] = {
             "t_s": snap.t_s, "travelling": snap.travelling, "connected": int(snap.connected),
             "alive": n_alive, "arrived": int((snap.arrived & alive).sum()),
             "arrived_fraction": float((snap.arrived & alive).sum() / max(1, n_alive)),
             "travel_progress": float(progress[alive].mean()) if n_alive else 0.0,
             "true_links": int(snap.true_src.shape[0] // 2), "believed_links": snap.table.size,
-            # Undefined before anything was in range / while every table is empty: null, a gap in a plot.
-            "delivery_ratio": pk.delivered_total / in_range if in_range else None,
-            "table_age_mean_s": float(age.mean()) if age.shape[0] else None,
-            "table_age_max_s": float(age.max()) if age.shape[0] else None,
             "mean_speed_mps": float(speed[alive].mean()) if n_alive else 0.0,
             "max_speed_mps": float(speed[alive].max()) if n_alive else 0.0,
         }
+        # Undefined before anything was in range / while every table is empty: the field is absent (a gap
+        # in a plot). Not null: Lichtblick refuses a channel whose JSON schema allows ["number", "null"].
+        if in_range:
+            summary["delivery_ratio"] = pk.delivered_total / in_range
+        if age.shape[0]:
+            summary["table_age_mean_s"] = float(age.mean())
+            summary["table_age_max_s"] = float(age.max())
+        return summary
 
     def _scene_update(self, snap: StepSnapshot, t_ns: int) -> None:
         sc = self._scene
@@ -600,9 +604,8 @@ _SUMMARY_SCHEMA: dict[str, Any] = {
     "title": "netswarm.SwarmSummary", "type": "object",
     "properties": {k: {"type": "number"} for k in (
         "t_s", "connected", "alive", "arrived", "arrived_fraction", "travel_progress", "true_links",
-        "believed_links", "mean_speed_mps", "max_speed_mps")}
-    | {k: {"type": ["number", "null"]} for k in ("delivery_ratio", "table_age_mean_s", "table_age_max_s")}
-    | {"travelling": {"type": "boolean"}},
+        "believed_links", "delivery_ratio", "table_age_mean_s", "table_age_max_s", "mean_speed_mps",
+        "max_speed_mps")} | {"travelling": {"type": "boolean"}},
 }
 _LOG_HISTORY_SCHEMA: dict[str, Any] = {
     "title": "netswarm.LogHistory", "type": "object",
