@@ -154,6 +154,9 @@ class RunMetrics:
     election_competing_max: int = 0
     election_converge_s: float = math.nan
     election_return_s: float = math.nan
+    # Travel start (protocol.start): seconds from the first robot's start to the last one's; 0 under the
+    # oracle, which starts everyone at once; NaN if some live robot never started.
+    start_skew_s: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -6,9 +6,11 @@ Data flows one way — scenario -> world + radio -> protocol -> control -> world
   into the neighbour tables (Thread B);
 * one ``integrate_motion`` process (Thread C, all robots vectorised) advances the true positions, lets
   each controller read its own table, sets velocities and refreshes the medium's spatial index;
-* the run has two phases: *initialisation* (topology force only, until the true Rc-graph is biconnected
-  and the swarm has settled) and *travel* (the clock for travel time starts here), which ends when every
-  live robot has arrived or ``run.max_time_s`` passes.
+* the run has two phases: *initialisation* (topology force only) and *travel*, which ends when every
+  live robot has arrived or ``run.max_time_s`` passes. Each robot leaves initialisation by the
+  distributed start of ``protocol.start`` (``run.start = "flood"``), or all at once when the true
+  Rc-graph is biconnected and every robot has settled (``"oracle"``, the paper's assumption). The travel
+  clock (travel time, the metrics) starts with the first robot to travel.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import simpy
 from numpy.typing import NDArray
 
 from netswarm import __version__
-from netswarm.config import Channel, Scenario, ScenarioError, Strategy
+from netswarm.config import Channel, Scenario, ScenarioError, StartRule, Strategy
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
@@ -37,6 +39,7 @@ from netswarm.protocol.election import ElectionState, step_election
 from netswarm.protocol.hello import broadcast_hello
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
 from netswarm.protocol.neighbours import NeighbourTables, TableView
+from netswarm.protocol.start import StartProtocol
 from netswarm.radio.delay import build_delay_model
 from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
@@ -59,6 +62,9 @@ ProgressFn = Callable[[float, float], None]
 # Ideal information (``radio.channel = "ideal"``): every HELLO goes out this long before a control round,
 # so what a table holds at the round is the neighbours' state of a microsecond ago.
 IDEAL_LEAD_S = 1e-6
+
+# A robot has settled when its speed is at most this fraction of V_max (both start rules).
+SETTLED_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -159,7 +165,16 @@ class _Run:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
         self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
-        self.travelling = False
+        self.travelling = False  # the swarm's travel clock has started (some robot travels)
+        self.started = np.zeros(n, dtype=bool)  # which robots travel
+        self.all_started_s = float("nan")
+        self.start: StartProtocol | None = None
+        if scenario.run.start is StartRule.FLOOD:
+            rn = scenario.run
+            self.start = StartProtocol(
+                n, settle_speed_mps=SETTLED_FRACTION * scenario.motion.v_max_mps, min_s=rn.init_min_s,
+                deadline_s=rn.init_max_s, delay_s=rn.start_delay_s,
+                hops=rn.start_hops if rn.start_hops is not None else max(1, n - 1))
         self.travel_start_s = float("nan")
         self.start_pos = self.world.pos.copy()
         self.init_biconnected = False
@@ -228,10 +243,13 @@ class _Run:
         if self._advertised_step != self._step_count:
             # What a HELLO advertises beyond position changes only at control steps: convert it once
             # per step rather than indexing numpy arrays on every HELLO.
+            start = self.start
+            ready = start.ready_hops.tolist() if start is not None else [0] * self.n
+            start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * self.n
             self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
                                         self.controller.arrived.tolist(), self.leader_seq.tolist(),
                                         self.claim_leader.tolist(), self.claim_epoch.tolist(),
-                                        strict=True))
+                                        ready, start_at, strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
 
@@ -243,12 +261,14 @@ class _Run:
             return None
         e = self.election
         if e is None:
-            return np.array([self.leader], dtype=np.int64)
+            # The fixed leader walks boundaries once it travels.
+            return np.array([self.leader] if self.started[self.leader] else [], dtype=np.int64)
         alive = self.world.alive
         ctrl = self.controller
         assert isinstance(ctrl, RoleController)
         was_leader = e.is_leader()
-        detects = self.avoid.encounters(believed, ctrl.next_waypoint, alive & ~ctrl.arrived, now)
+        detects = self.avoid.encounters(believed, ctrl.next_waypoint, alive & ~ctrl.arrived & self.started,
+                                        now)
         bypassed = np.zeros(self.n, dtype=bool)
         for i in np.flatnonzero(was_leader).tolist():
             bypassed[i] = self.avoid.released(i)
@@ -315,7 +335,7 @@ class _Run:
             self.hierarchy.update(view, now)
         believed = world.believed_positions()
         walkers = self._elect(now, view, believed) if self.avoid is not None else None
-        out = self.controller.step(believed, view, travelling=self.travelling, active=world.alive)
+        out = self.controller.step(believed, view, travelling=self.started, active=world.alive)
         if self.avoid is not None and walkers is not None:
             out = self._avoid(now, out, believed, walkers)
         world.set_velocity(out.velocity)
@@ -353,8 +373,8 @@ class _Run:
         if self.progress is not None:
             self.progress(now, sc.run.max_time_s)
 
-        if not self.travelling:
-            self._maybe_start_travel(now)
+        if not self.started.all():
+            self._start_travel(now, view)
         elif bool((self.controller.arrived | ~world.alive).all()):
             self.done, self.end_s = True, now
             self.medium.close(now)
@@ -365,23 +385,54 @@ class _Run:
             return False
         return True
 
-    def _maybe_start_travel(self, now: float) -> None:
+    def _start_travel(self, now: float, view: TableView) -> None:
+        """End initialisation for the robots whose start has come (they travel from the next round)."""
+        if self.start is None:
+            self._oracle_start(now)
+            return
+        speed = np.linalg.norm(self.world.vel, axis=1)
+        res = self.start.update(view, speed, self.world.alive, now)
+        for r in res.ordered.tolist():
+            self._event(now, "start_order", {"robot": r, "start_at_s": float(self.start.start_at_s[r]),
+                                             "deadline": bool(now >= self.sc.run.init_max_s)})
+        if res.started.shape[0] == 0:
+            return
+        if not self.travelling:
+            settled = bool((speed[self.world.alive] <= SETTLED_FRACTION * self.sc.motion.v_max_mps).all())
+            self._begin_travel(now, settled)
+        self.started[res.started] = True
+        if bool((self.started | ~self.world.alive).all()):
+            self.started[:] = True
+            self.all_started_s = now
+            self._event(now, "all_started", {"skew_s": now - self.travel_start_s})
+
+    def _oracle_start(self, now: float) -> None:
+        """The paper's start (``run.start = "oracle"``): everyone at once, when the true Rc-graph is
+        biconnected and every robot has settled, or at ``run.init_max_s``."""
         sc = self.sc
         if now < sc.run.init_min_s:
             return
         speed = np.linalg.norm(self.world.vel, axis=1)
-        settled = bool((speed <= 0.1 * sc.motion.v_max_mps).all())
+        settled = bool((speed <= SETTLED_FRACTION * sc.motion.v_max_mps).all())
         if not settled and now < sc.run.init_max_s:
             return  # biconnectivity cannot end the phase yet: skip the graph check
-        bic = is_biconnected(self.world.pos, sc.radio.range_m)
-        if (bic and settled) or now >= sc.run.init_max_s:
-            self.travelling = True
-            self.travel_start_s = now
-            self.travel_started.succeed(now)
-            self.init_biconnected = bic
-            self.world.odometer_m[:] = 0.0
-            self.start_pos = self.world.pos.copy()
-            self._event(now, "travel_start", {"biconnected": bic, "settled": settled})
+        if (settled and is_biconnected(self.world.pos, sc.radio.range_m)) or now >= sc.run.init_max_s:
+            self._begin_travel(now, settled)
+            self.started[:] = True
+            self.all_started_s = now
+
+    def _begin_travel(self, now: float, settled: bool) -> None:
+        """The travel clock starts: the first robot leaves initialisation. Biconnectivity is judged on
+        the true graph here, for the metrics; no robot acts on it."""
+        bic = is_biconnected(self.world.pos, self.sc.radio.range_m)
+        self.travelling = True
+        self.travel_start_s = now
+        self.travel_started.succeed(now)
+        self.init_biconnected = bic
+        self.world.odometer_m[:] = 0.0
+        self.start_pos = self.world.pos.copy()
+        self._event(now, "travel_start", {"biconnected": bic, "settled": settled,
+                                          "rule": str(self.sc.run.start)})
 
     # ------------------------------------------------------------------------------- results
     def finish(self, wall_s: float) -> RunResult:
@@ -400,6 +451,7 @@ class _Run:
             # The last control step, not env.now: HELLO processes wake once more before they stop.
             sim_time_s=self.end_s, timed_out=self.timed_out,
             strategy=str(self.sc.leader.strategy), leader_id=self.leader,
+            start_skew_s=self.all_started_s - self.travel_start_s,
             **(self.hop_metrics.finish() if self.hop_metrics is not None else {}),
             **(self.obstacle_metrics.finish() if self.obstacle_metrics is not None else {}),
         )

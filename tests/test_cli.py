@@ -213,7 +213,8 @@ def test_run_of_an_obstacle_scenario_prints_obstacle_metrics_and_protocol_events
     assert "claim" in out and "walk_hit" in out and "walk_resume" in out
     record = json.loads((tmp_path / "obs-seed1.json").read_text())
     kinds = [e["kind"] for e in record["events"]]
-    assert kinds[0] == "travel_start" and "claim" in kinds and "release" in kinds
+    assert kinds[0] == "start_order"  # the distributed start: some robot orders it, then travel starts
+    assert kinds.index("travel_start") < kinds.index("claim") < kinds.index("release")
 
 
 # ------------------------------------------------------------------------------------------------ table

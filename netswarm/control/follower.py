@@ -84,14 +84,17 @@ class RoleController(LeaderlessController):
         # Which rows attracted their owner in the last round (eq. (7)); all of them before travel.
         self.attracting: BoolArray = np.zeros(0, dtype=bool)
 
-    def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: bool) -> FloatArray:
-        if travelling and not self.egalitarian:
-            self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index, self.is_follower)
+    def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: BoolArray) -> FloatArray:
+        # Rows whose owner is still initialising keep eq. (4): every neighbour attracts.
+        rows_travel = travelling[view.owner]
+        if not self.egalitarian and rows_travel.any():
+            self.attracting = attraction_rows(view.owner, view.hop_index, self.hop_index,
+                                              self.is_follower) | ~rows_travel
         else:
             self.attracting = np.ones(view.size, dtype=bool)
-        if travelling and not self.leader_attracted:
+        if not self.leader_attracted:
             # The leader's rule is the same under both strategies (Fig. 9 compares the followers' rules).
-            self.attracting &= ~self.is_leader[view.owner]
+            self.attracting &= ~(self.is_leader[view.owner] & rows_travel)
         return f_a_edge * self.attracting[:, None]
 
 

@@ -9,8 +9,9 @@ Each robot, from its own believed position, its next waypoint and its own neighb
    stops around the destination" — on its last leg and within ``stop_distance_m`` (default Rd) of a
    neighbour whose HELLO says it has arrived. Arrived robots hold still and keep beaconing.
 
-During initialisation (before the travel clock starts) robots feel the topology force only, which spreads
-the random deployment toward the desired spacing.
+During initialisation robots feel the topology force only, which spreads the random deployment toward
+the desired spacing. Each robot leaves initialisation on its own (``travelling`` is per robot: the
+distributed start of ``protocol.start`` reaches robots at different rounds).
 """
 
 from __future__ import annotations
@@ -69,11 +70,14 @@ def advance_waypoints(position: FloatArray, next_index: IntArray, waypoints: Flo
 
 def repair_lonely_edges(view: TableView, own: FloatArray, diff: FloatArray, dist: FloatArray,
                         f_a_edge: FloatArray, f_r_edge: FloatArray, n_robots: int,
-                        scenario: Scenario) -> None:
+                        scenario: Scenario, initialising: BoolArray | None = None) -> None:
     """Initialisation repair (``run.init_repair``): a robot whose table holds one neighbour hangs on a
     cut vertex; it is pulled to ``init_repair_fraction`` Rd of that neighbour instead of Rd, closer to
-    the neighbour's own neighbours, so that it gains a second link. Edits the edge forces in place."""
+    the neighbour's own neighbours, so that it gains a second link. Edits the edge forces in place.
+    ``initialising`` (default: everyone) masks the robots still in initialisation."""
     lonely = np.bincount(view.owner, minlength=n_robots)[view.owner] == 1
+    if initialising is not None:
+        lonely &= initialising[view.owner]
     if not lonely.any():
         return
     m = scenario.motion
@@ -118,15 +122,18 @@ class LeaderlessController:
         self.is_follower = np.zeros(n, dtype=bool)
         self.knows_path = np.ones(n, dtype=bool)
 
-    def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: bool) -> FloatArray:
+    def _attraction(self, view: TableView, f_a_edge: FloatArray, travelling: BoolArray) -> FloatArray:
         """The attractive edge forces that count (eq. (4): all of them)."""
         return f_a_edge
 
-    def step(self, believed: FloatArray, view: TableView, *, travelling: bool,
+    def step(self, believed: FloatArray, view: TableView, *, travelling: bool | BoolArray,
              active: BoolArray) -> ControlOutput:
-        """One control round. ``active`` masks robots that are alive; others get zero velocity."""
+        """One control round. ``active`` masks robots that are alive; others get zero velocity.
+        ``travelling`` (one flag for all, or one per robot) marks robots past initialisation; the others
+        feel the topology force only."""
         m = self.cfg.motion
         n = self.n
+        travelling = np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
         wp = self.path.waypoints
         rd, rc = m.desired_distance_m, self.cfg.radio.range_m
 
@@ -136,33 +143,41 @@ class LeaderlessController:
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
                                          spring_gain=m.spring_gain, diff=diff, dist=dist)
-        if not travelling and self.cfg.run.init_repair:
-            repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg)
+        all_travel = bool(travelling.all())
+        any_travel = all_travel or bool(travelling.any())
+        if not all_travel and self.cfg.run.init_repair:
+            repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg,
+                                None if not any_travel else ~travelling)
         sum_a = sum_by_owner(view.owner, self._attraction(view, f_a_edge, travelling), n)
         sum_r = sum_by_owner(view.owner, f_r_edge, n)
 
-        # Robots with a guidance force: everyone, unless some follow. A slice when all, so the common
-        # leaderless round indexes nothing.
+        # Robots with a guidance force: every travelling robot, unless some follow. A slice when all, so
+        # the common leaderless round indexes nothing.
         has_followers = bool(self.is_follower.any())
-        guided: slice | IntArray = np.flatnonzero(~self.is_follower) if has_followers else slice(None)
-        if self.cfg.adaptive.enabled and travelling:
+        guided: slice | IntArray = (np.flatnonzero(~self.is_follower & travelling)
+                                    if has_followers or not all_travel else slice(None))
+        if self.cfg.adaptive.enabled and any_travel:
             avr, sd, _ = neighbour_distance_stats(view.owner, dist, n)
-            self.alpha_ratio, beta = update_ratios(
+            alpha, beta = update_ratios(
                 avr, sd, self.alpha_ratio, self.beta_ratio, self.cfg.adaptive, rd, rc)
-            # Table III adapts alpha only; beta_G/beta_T belongs to robots with a guidance force.
-            self.beta_ratio = np.where(self.is_follower, self.beta_ratio, beta) if has_followers else beta
+            # Table III adapts alpha only; beta_G/beta_T belongs to robots with a guidance force; a robot
+            # still initialising adapts neither.
+            keep_beta = self.is_follower | ~travelling
+            self.alpha_ratio = alpha if all_travel else np.where(travelling, alpha, self.alpha_ratio)
+            self.beta_ratio = np.where(keep_beta, self.beta_ratio, beta) if keep_beta.any() else beta
         alpha_a, alpha_r = weights_from_ratio(self.alpha_ratio)
         f_t = topology_force(sum_a, sum_r, alpha_a, alpha_r)
 
         f_g = np.zeros((n, 3))
         f_rs = f_t.copy()
         newly = np.zeros(0, dtype=np.int64)
-        if travelling:
-            know: slice | IntArray = slice(None) if self.knows_path.all() else np.flatnonzero(self.knows_path)
+        if any_travel:
+            knows = self.knows_path & travelling
+            know: slice | IntArray = slice(None) if knows.all() else np.flatnonzero(knows)
             self.next_waypoint[know] = advance_waypoints(
                 believed[know], self.next_waypoint[know], wp, rule=m.waypoint_rule,
                 radius_m=m.waypoint_radius_m)
-            newly = self._arrivals(believed, view, dist, active)
+            newly = self._arrivals(believed, view, dist, active & travelling)
             nxt = self.next_waypoint[guided]
             if m.lateral_gain >= 1.0:
                 f_g[guided] = guidance_force(believed[guided], wp[nxt], m.guidance_cap_m)

@@ -75,6 +75,27 @@ def _digest(value: Any, length: int) -> str:
     return hashlib.sha256(canonical_json(value).encode("ascii")).hexdigest()[:length]
 
 
+# Scenario fields added after stores were made: (field, the value at which a run is the run made before
+# the field existed, the fields that matter only at other values). At that value they are all left out
+# of run keys and fingerprints, so the stores made before stay valid (a new field must not orphan
+# every finished run); at any other value they are part of the key, as every field is.
+LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
+    ("run.start", "oracle", ("run.start_delay_s", "run.start_hops")),
+)
+
+
+def key_identity(scenario: Mapping[str, Any]) -> dict[str, Any]:
+    """``scenario`` (a JSON-ready dict) as keys see it: :data:`LATER_FIELDS` at their old values left out."""
+    out = dict(scenario)
+    for dotted, old_value, companions in LATER_FIELDS:
+        table, key = dotted.split(".")
+        node = out.get(table)
+        if isinstance(node, dict) and node.get(key) == old_value:
+            drop = {key, *(c.split(".")[1] for c in companions)}
+            out[table] = {k: v for k, v in node.items() if k not in drop}
+    return out
+
+
 def run_fingerprint(scenario: Mapping[str, Any]) -> str:
     """What a run simulates: its resolved scenario with the seed, less the labels (name, description).
 
@@ -82,7 +103,7 @@ def run_fingerprint(scenario: Mapping[str, Any]) -> str:
     this is what lets ``netswarm sweep --reuse`` take a row from another sweep's store instead of
     simulating it again (e.g. Fig. 11's no-GPS-error points are Fig. 8's runs).
     """
-    return _digest({k: v for k, v in scenario.items() if k not in ("name", "description")}, 32)
+    return _digest({k: v for k, v in key_identity(scenario).items() if k not in ("name", "description")}, 32)
 
 
 # --------------------------------------------------------------------------------------------- file
@@ -307,7 +328,7 @@ def n_runs(sweep: Sweep) -> int:
 
 def _base_identity(base: Scenario) -> dict[str, Any]:
     # The base's own seed never reaches a run (the sweep's seeds do): leave it out of the key.
-    data = base.model_dump(mode="json")
+    data = key_identity(base.model_dump(mode="json"))
     data.pop("seed", None)
     return data
 

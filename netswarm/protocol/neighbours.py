@@ -46,6 +46,9 @@ class TableView:
     # The temporary-leader claim behind each entry (protocol.election); empty in hand-built views.
     claim_leader: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     claim_epoch: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    # The distributed travel start behind each entry (protocol.start); empty in hand-built views.
+    ready_hops: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    start_at_s: FloatArray = field(default_factory=lambda: np.zeros(0, dtype=np.float64))
 
     @property
     def size(self) -> int:
@@ -103,6 +106,8 @@ class NeighbourTables:
         self._lseq = np.full(cap, -1, dtype=np.int64)
         self._claim_leader = np.full(cap, -1, dtype=np.int64)
         self._claim_epoch = np.zeros(cap, dtype=np.int64)
+        self._ready_hops = np.zeros(cap, dtype=np.int64)
+        self._start_at = np.full(cap, np.inf)
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
@@ -128,6 +133,8 @@ class NeighbourTables:
         self._lseq = grown(self._lseq, -1)
         self._claim_leader = grown(self._claim_leader, -1)
         self._claim_epoch = grown(self._claim_epoch, 0)
+        self._ready_hops = grown(self._ready_hops, 0)
+        self._start_at = grown(self._start_at, np.inf)
         self._cap = cap
 
     def __len__(self) -> int:
@@ -203,6 +210,8 @@ class NeighbourTables:
         self._lseq[sl] = f[:, 9].astype(np.int64)
         self._claim_leader[sl] = f[:, 10].astype(np.int64)
         self._claim_epoch[sl] = f[:, 11].astype(np.int64)
+        self._ready_hops[sl] = f[:, 12].astype(np.int64)
+        self._start_at[sl] = f[:, 13]
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -270,5 +279,6 @@ class NeighbourTables:
             heard_at_s=self._heard[slots], sent_at_s=self._sent[slots], seq=self._seq[slots],
             role=self._role[slots], hop_index=self._hop[slots], arrived=self._arrived[slots],
             leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
-            claim_epoch=self._claim_epoch[slots],
+            claim_epoch=self._claim_epoch[slots], ready_hops=self._ready_hops[slots],
+            start_at_s=self._start_at[slots],
         )

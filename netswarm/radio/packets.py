@@ -2,7 +2,8 @@
 
 The HELLO of Tables II-III carries the sender's id and its position *as it believes it* (GPS errors
 included); the hierarchical index of Table III and the temporary-leader claim of Table IV ride in the same
-packet, with the leader epoch that the robust hop-index rule uses to tell fresh information from stale.
+packet, with the leader epoch that the robust hop-index rule uses to tell fresh information from stale,
+and the readiness count and start time of the distributed travel start.
 A ``NamedTuple`` is immutable and cheap to build, which matters at a million packets a run.
 """
 
@@ -41,3 +42,7 @@ class Hello(NamedTuple):
     # (-1: none) and the election's epoch (> 0 active, -e: election e is over, 0: never in one).
     claim_leader: int = -1
     claim_epoch: int = 0
+    # The distributed travel start (protocol.start): the sender's readiness count and the start time it
+    # holds (inf: none yet). Oracle-started runs leave both at these values.
+    ready_hops: int = 0
+    start_at_s: float = float("inf")

@@ -30,7 +30,7 @@ import numpy as np
 from mcap.reader import make_reader
 from numpy.typing import NDArray
 
-from netswarm.config import Scenario, Strategy, parse_scenario
+from netswarm.config import Scenario, StartRule, Strategy, parse_scenario
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
@@ -326,6 +326,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
     channel = _Channel(sc.radio.latency.kind == "constant")
     pair_radius = float("nan")
     travel_start_s, init_bic = float("nan"), False
+    skew_s = float("nan")
     arrival_s = np.full(n, np.nan)
     last: _State | None = None
     last_pairs: Any = None
@@ -345,6 +346,10 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 pair_radius = float(d["pair_radius_m"])
             elif kind == "travel_start":
                 travel_start_s, init_bic = float(ev["t_s"]), bool(d["biconnected"])
+            elif kind == "all_started":
+                skew_s = float(d["skew_s"])
+            elif kind == "start_order":
+                pass
             elif kind == "arrived":
                 arrival_s[int(d["robot"])] = float(d["travel_time_s"])
             elif kind == "end":
@@ -383,8 +388,10 @@ def metrics_from_log(path: Path) -> LogMetrics:
     if last is None:
         raise LogError(f"{path}: no control steps recorded")
     channel.settle(last.t_s, final=True)
+    if sc.run.start is StartRule.ORACLE and not math.isnan(travel_start_s):
+        skew_s = 0.0  # the oracle starts everyone at once and logs no all_started event
     metrics = _finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, start_pos, travel_start_s,
-                      init_bic, arrival_s, obs.finish())
+                      init_bic, arrival_s, {**obs.finish(), "start_skew_s": skew_s})
     unknown: tuple[str, ...] = ()
     if not ended:
         # The log stops before the run did: what the run came to (arrivals, T, state at the end) is not
