@@ -66,6 +66,7 @@ __all__ = [
     "LossBurstConfig",
     "LossConfig",
     "MotionConfig",
+    "NeighbourEstimate",
     "NoGpsError",
     "NoLoss",
     "PathConfig",
@@ -283,8 +284,21 @@ class WaypointRule(StrEnum):
     PASSED = "passed"
 
 
+class NeighbourEstimate(StrEnum):
+    """Where a controller places a neighbour it heard ``age`` seconds ago (docs/message-loss.md,
+    "Staleness").
+
+    ``last_heard`` (default, the paper's Table II: "add j to N(i) with its position"): at the position its
+    last HELLO advertised. ``dead_reckoning``: at that position plus the velocity the HELLO also carried
+    times the entry's age, as vehicular beaconing does — beyond the paper.
+    """
+
+    LAST_HEARD = "last_heard"
+    DEAD_RECKONING = "dead_reckoning"
+
+
 class MotionConfig(_Frozen):
-    """Forces and kinematics, eqs. (1)-(6)."""
+    """Forces and kinematics, eqs. (1)-(6); ``neighbour_estimate``: see :class:`NeighbourEstimate`."""
 
     desired_distance_m: PositiveFloat = 260.0
     v_max_mps: PositiveFloat = 20.0
@@ -300,6 +314,7 @@ class MotionConfig(_Frozen):
     arrival_radius_m: PositiveFloat = 30.0
     stop_distance_m: PositiveFloat | None = None
     stop_slack: Literal["all", "followers"] = "all"
+    neighbour_estimate: NeighbourEstimate = NeighbourEstimate.LAST_HEARD
 
 
 class StableRule(StrEnum):

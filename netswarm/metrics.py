@@ -157,6 +157,9 @@ class RunMetrics:
     # Travel start (protocol.start): seconds from the first robot's start to the last one's; 0 under the
     # oracle, which starts everyone at once; NaN if some live robot never started.
     start_skew_s: float = math.nan
+    # Chatter: mean |v(t) - v(t - dt)| per control round over robots moving in both rounds (m/s); stale
+    # tables make a robot's command jump as entries refresh (docs/message-loss.md, "Staleness").
+    velocity_change_mean_mps: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -188,13 +191,27 @@ class MetricsAccumulator:
         self.table_entries = 0
         self.out_of_range_entries = 0
         self.last_dev_mean = float("nan")
+        self._prev_vel: FloatArray | None = None
+        self._prev_moving: BoolArray | None = None
+        self.dv_sum = 0.0
+        self.dv_count = 0
 
     def observe(self, *, alive: BoolArray, src: IntArray, dst: IntArray, dist: FloatArray,
                 near_dist: FloatArray, table_keys: IntArray, table_age_s: FloatArray,
-                table_true_dist: FloatArray) -> bool:
-        """Fold in one control step; returns whether the true Rc-graph was connected."""
+                table_true_dist: FloatArray, velocity: FloatArray | None = None,
+                moving: BoolArray | None = None) -> bool:
+        """Fold in one control step; returns whether the true Rc-graph was connected. ``velocity`` (the
+        round's commands) and ``moving`` (alive, not arrived) feed the chatter metric."""
         n = self.n
         self.steps += 1
+        if velocity is not None and moving is not None:
+            if self._prev_vel is not None and self._prev_moving is not None:
+                both = moving & self._prev_moving
+                if both.any():
+                    dv = velocity[both] - self._prev_vel[both]
+                    self.dv_sum += float(np.sqrt(np.einsum("ij,ij->i", dv, dv)).sum())
+                    self.dv_count += int(both.sum())
+            self._prev_vel, self._prev_moving = velocity.copy(), moving.copy()
         # Connected iff every live robot's component has the same smallest member. The true graph is
         # usually the same as one round ago (a stable topology): then so is the answer.
         prev = self._prev_graph
@@ -264,6 +281,7 @@ class MetricsAccumulator:
             table_out_of_range_fraction=(self.out_of_range_entries / self.table_entries
                                          if self.table_entries else 0.0),
             control_steps=self.steps,
+            velocity_change_mean_mps=self.dv_sum / self.dv_count if self.dv_count else float("nan"),
             **fields,
         )
 

@@ -25,7 +25,7 @@ import simpy
 from numpy.typing import NDArray
 
 from netswarm import __version__
-from netswarm.config import Channel, Scenario, ScenarioError, StartRule, Strategy
+from netswarm.config import Channel, NeighbourEstimate, Scenario, ScenarioError, StartRule, Strategy
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
@@ -165,6 +165,7 @@ class _Run:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
         self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
+        self.dead_reckoning = scenario.motion.neighbour_estimate is NeighbourEstimate.DEAD_RECKONING
         self.travelling = False  # the swarm's travel clock has started (some robot travels)
         self.started = np.zeros(n, dtype=bool)  # which robots travel
         self.all_started_s = float("nan")
@@ -246,10 +247,12 @@ class _Run:
             start = self.start
             ready = start.ready_hops.tolist() if start is not None else [0] * self.n
             start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * self.n
+            vel = self.world.vel
             self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
                                         self.controller.arrived.tolist(), self.leader_seq.tolist(),
                                         self.claim_leader.tolist(), self.claim_epoch.tolist(),
-                                        ready, start_at, strict=True))
+                                        ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(),
+                                        vel[:, 2].tolist(), strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
 
@@ -335,7 +338,9 @@ class _Run:
             self.hierarchy.update(view, now)
         believed = world.believed_positions()
         walkers = self._elect(now, view, believed) if self.avoid is not None else None
-        out = self.controller.step(believed, view, travelling=self.started, active=world.alive)
+        # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
+        seen = view.dead_reckoned(now) if self.dead_reckoning else view
+        out = self.controller.step(believed, seen, travelling=self.started, active=world.alive)
         if self.avoid is not None and walkers is not None:
             out = self._avoid(now, out, believed, walkers)
         world.set_velocity(out.velocity)
@@ -357,7 +362,8 @@ class _Run:
             connected = self.metrics.observe(
                 alive=world.alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                 table_keys=view.keys(self.n), table_age_s=now - view.heard_at_s,
-                table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+                table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)), velocity=out.velocity,
+                moving=world.alive & ~self.controller.arrived)
         if self.travelling and self.obstacle_metrics is not None:  # after self.metrics: it reads its counts
             self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived,
                                           self.metrics)

@@ -156,6 +156,30 @@ def test_stability_counts_each_changed_step_per_robot():
     assert acc.stability() == pytest.approx(1.0 - (2.0 / q) / N)
 
 
+def _observe_velocity(acc: MetricsAccumulator, velocity, moving) -> None:
+    src, dst = _edges([(0, 1), (1, 2), (2, 3)])
+    acc.observe(alive=np.ones(acc.n, dtype=bool), src=src, dst=dst, dist=np.full(3, RD),
+                near_dist=np.full(3, RD), table_keys=np.array(sorted(BASE_KEYS), dtype=np.int64),
+                table_age_s=np.zeros(6), table_true_dist=np.full(6, RD),
+                velocity=np.asarray(velocity, dtype=float), moving=np.asarray(moving, dtype=bool))
+
+
+def test_chatter_is_the_mean_change_of_velocity_between_rounds_of_moving_robots():
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
+    _observe_velocity(acc, [[10.0, 0.0, 0.0], [0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [True] * N)
+    # Robot 0's command swings by 6 m/s, robot 1's by 5 (3-4-5), robot 2 holds; robot 3 arrived (stopped):
+    # its drop to zero is not chatter.
+    _observe_velocity(acc, [[4.0, 0.0, 0.0], [3.0, 4.0, 0.0], [5.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+                      [True, True, True, False])
+    assert acc.finish(**_FINISH_FIELDS).velocity_change_mean_mps == pytest.approx((6.0 + 5.0 + 0.0) / 3)
+
+
+def test_chatter_is_undefined_before_two_rounds_with_velocities():
+    acc = MetricsAccumulator(N, RC, RD, PERIOD)
+    _observe_velocity(acc, [[1.0, 0.0, 0.0]] * N, [True] * N)
+    assert math.isnan(acc.finish(**_FINISH_FIELDS).velocity_change_mean_mps)
+
+
 def test_stability_with_single_observation_is_one():
     acc = MetricsAccumulator(N, RC, RD, PERIOD)
     _observe(acc, keys=BASE_KEYS)

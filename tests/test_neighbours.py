@@ -357,3 +357,21 @@ def test_property_one_flush_equals_applying_each_hello_as_it_lands(case) -> None
         eager.flush()
     batched.flush()
     assert _rows(batched) == _rows(eager)
+
+
+def test_a_hello_carries_its_senders_velocity_into_the_table() -> None:
+    tables = NeighbourTables(3, timeout_s=3.5)
+    tables.receive(1.0, Hello(0, 0, 0.9, 10.0, 0.0, 0.0, vx_mps=4.0, vy_mps=-2.0), np.array([1]))
+    tables.flush()
+    np.testing.assert_array_equal(tables.view().velocity, [[4.0, -2.0, 0.0]])
+
+
+def test_dead_reckoning_moves_each_entry_on_by_its_velocity_times_its_age() -> None:
+    tables = NeighbourTables(3, timeout_s=3.5)
+    tables.receive(1.0, Hello(0, 0, 0.5, 10.0, 0.0, 0.0, vx_mps=4.0), np.array([1]))
+    tables.receive(1.2, Hello(2, 0, 1.0, 0.0, 5.0, 0.0, vy_mps=-3.0), np.array([1]))
+    tables.flush()
+    view = tables.view().dead_reckoned(2.0)
+    # Ages run from the send time (latency included): 1.5 s and 1.0 s.
+    np.testing.assert_allclose(view.position, [[16.0, 0.0, 0.0], [0.0, 2.0, 0.0]])
+    np.testing.assert_array_equal(tables.view().position, [[10.0, 0.0, 0.0], [0.0, 5.0, 0.0]])

@@ -262,3 +262,16 @@ def test_field_defaults_are_the_fidelity_profile() -> None:
     for dotted, value in PROFILES[Profile.FIDELITY].items():
         table, key = dotted.split(".")
         assert getattr(getattr(sc, table), key) == value, dotted
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_dead_reckoned_neighbours_make_a_1hz_swarm_chatter_less_and_arrive_sooner(seed: int) -> None:
+    def metrics(estimate: str):
+        return run(parse_scenario({
+            "swarm": {"n_robots": 10}, "path": {"kind": "sine", "length_m": 3000.0, "amplitude_m": 500.0},
+            "motion": {"neighbour_estimate": estimate}}), seed).metrics
+
+    heard, reckoned = metrics("last_heard"), metrics("dead_reckoning")
+    assert reckoned.velocity_change_mean_mps < 0.5 * heard.velocity_change_mean_mps
+    assert reckoned.travel_time_s < heard.travel_time_s
+    assert reckoned.arrived_fraction == heard.arrived_fraction == 1.0

@@ -81,6 +81,7 @@ def _digest(value: Any, length: int) -> str:
 # every finished run); at any other value they are part of the key, as every field is.
 LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("run.start", "oracle", ("run.start_delay_s", "run.start_hops")),
+    ("motion.neighbour_estimate", "last_heard", ()),
 )
 
 

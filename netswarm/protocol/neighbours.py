@@ -13,7 +13,7 @@ applying each HELLO the instant it lands, at a fraction of the cost.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import chain
 
 import numpy as np
@@ -49,6 +49,8 @@ class TableView:
     # The distributed travel start behind each entry (protocol.start); empty in hand-built views.
     ready_hops: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     start_at_s: FloatArray = field(default_factory=lambda: np.zeros(0, dtype=np.float64))
+    # The velocity each entry's HELLO advertised; empty in hand-built views.
+    velocity: FloatArray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.float64))
 
     @property
     def size(self) -> int:
@@ -56,6 +58,12 @@ class TableView:
 
     def keys(self, n_robots: int) -> IntArray:
         return self.owner * n_robots + self.neighbour
+
+    def dead_reckoned(self, now_s: float) -> TableView:
+        """The same entries with each position moved on by its advertised velocity times its age
+        (now minus the HELLO's send time): where the neighbour is if it kept its velocity."""
+        age = now_s - self.sent_at_s
+        return replace(self, position=self.position + self.velocity * age[:, None])
 
 
 @dataclass(frozen=True)
@@ -108,6 +116,7 @@ class NeighbourTables:
         self._claim_epoch = np.zeros(cap, dtype=np.int64)
         self._ready_hops = np.zeros(cap, dtype=np.int64)
         self._start_at = np.full(cap, np.inf)
+        self._vel = np.zeros((cap, 3))
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
@@ -135,6 +144,7 @@ class NeighbourTables:
         self._claim_epoch = grown(self._claim_epoch, 0)
         self._ready_hops = grown(self._ready_hops, 0)
         self._start_at = grown(self._start_at, np.inf)
+        self._vel = grown(self._vel, 0.0)
         self._cap = cap
 
     def __len__(self) -> int:
@@ -212,6 +222,7 @@ class NeighbourTables:
         self._claim_epoch[sl] = f[:, 11].astype(np.int64)
         self._ready_hops[sl] = f[:, 12].astype(np.int64)
         self._start_at[sl] = f[:, 13]
+        self._vel[sl] = f[:, 14:17]
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -280,5 +291,5 @@ class NeighbourTables:
             role=self._role[slots], hop_index=self._hop[slots], arrived=self._arrived[slots],
             leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
             claim_epoch=self._claim_epoch[slots], ready_hops=self._ready_hops[slots],
-            start_at_s=self._start_at[slots],
+            start_at_s=self._start_at[slots], velocity=self._vel[slots],
         )

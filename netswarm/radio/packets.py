@@ -46,3 +46,7 @@ class Hello(NamedTuple):
     # holds (inf: none yet). Oracle-started runs leave both at these values.
     ready_hops: int = 0
     start_at_s: float = float("inf")
+    # The sender's own commanded velocity, for neighbours that dead-reckon (motion.neighbour_estimate).
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+    vz_mps: float = 0.0

@@ -380,7 +380,8 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 d = np.take(pos, owner, axis=0) - np.take(pos, nbr, axis=0)
                 acc.observe(alive=alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
                             table_keys=tables.keys, table_age_s=st.t_s - tables.heard,
-                            table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)))
+                            table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)), velocity=vel,
+                            moving=alive & ~rows["arrived"].astype(bool))
                 obs.step(st.t_s, pos, alive, rows, acc)  # after acc, as in the run: it reads acc's counts
             if not st.travelling:
                 start_pos = pos  # the last untravelled step is the one travel started at
