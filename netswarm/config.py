@@ -412,6 +412,19 @@ class LeaderConfig(_Frozen):
     robust rule only. ``leader_attraction`` (hierarchical only): ``"all"`` gives the leader eq. (4)'s
     attraction from every neighbour, ``"lower"`` eq. (7)'s set, neighbours with a lower index than the
     leader's 0 — none, so the leader feels guidance and repulsion only (docs/paper-notes.md).
+
+    Beyond the paper, for lossy channels (docs/message-loss.md, "The leader case made robust"):
+    ``leader_wait = "table"`` scales the leader's guidance force by how many neighbours its own table
+    holds: all of it from ``wait_neighbours`` on, none with one or none — then it waits, held by its
+    topology force alone — linear between (``"none"``, the paper: guidance whatever it hears).
+    ``"depth"`` does that and also slows the leader when the swarm behind it grows deeper in hops (the
+    tails of protocol.hierarchy) than ``wait_depth`` (default: the first depth heard in travel, plus two),
+    to a stop two hops deeper. ``lost_follower = "heading"``: a follower that has lost the
+    hierarchy (no hop index, or no neighbour that may attract it) keeps moving along its last heading,
+    as a guidance force fading with time constant ``lost_heading_s`` (``"stop"``, the paper: it feels
+    its neighbours' repulsion only and stands still). ``rear_attraction`` (hierarchical followers): the
+    weight of the attraction from the neighbours eq. (7) leaves out — equal or higher hop index, the
+    robots behind — 0 in the paper.
     """
 
     strategy: Strategy = Strategy.LEADERLESS
@@ -422,6 +435,12 @@ class LeaderConfig(_Frozen):
     epoch_window_s: PositiveFloat = 8.0
     max_hop_index: Annotated[Int, Field(ge=1)] | None = None
     leader_attraction: Literal["all", "lower"] = "all"
+    leader_wait: Literal["none", "table", "depth"] = "none"
+    wait_depth: Annotated[Int, Field(ge=1, le=1_000_000)] | None = None
+    wait_neighbours: Annotated[Int, Field(ge=2, le=1000)] = 3
+    lost_follower: Literal["stop", "heading"] = "stop"
+    lost_heading_s: PositiveFloat = 30.0
+    rear_attraction: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
 
 
 class StartRule(StrEnum):

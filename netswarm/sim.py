@@ -149,7 +149,8 @@ class _Run:
             self.hop, self.leader_seq = self.hierarchy.hop, self.hierarchy.epoch
             self.role[:] = int(Role.FOLLOWER)
             self.role[self.leader] = int(Role.LEADER)
-            self.controller = FollowerController(scenario, self.path, self.leader, self.hop)
+            self.controller = FollowerController(scenario, self.path, self.leader, self.hop,
+                                                 tail=self.hierarchy.tail)
             self.hop_metrics = HopMetricsAccumulator(n, self.leader, self.path)
         self.claim_leader = np.full(n, -1, dtype=np.int64)
         self.claim_epoch = np.zeros(n, dtype=np.int64)
@@ -248,11 +249,12 @@ class _Run:
             ready = start.ready_hops.tolist() if start is not None else [0] * self.n
             start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * self.n
             vel = self.world.vel
+            tail = self.hierarchy.tail.tolist() if self.hierarchy is not None else [NO_HOP] * self.n
             self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
                                         self.controller.arrived.tolist(), self.leader_seq.tolist(),
                                         self.claim_leader.tolist(), self.claim_epoch.tolist(),
                                         ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(),
-                                        vel[:, 2].tolist(), strict=True))
+                                        vel[:, 2].tolist(), tail, strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
 

@@ -200,3 +200,79 @@ def test_controller_refuses_a_leaderless_scenario():
     scenario = parse_scenario({})
     with pytest.raises(ValueError, match="strategy"):
         FollowerController(scenario, build_path(scenario.path), 0, np.zeros(20, dtype=np.int64))
+
+
+# ----------------------------------------------------------------------------------- beyond the paper
+def _variant(n: int, hop: list[int], tail: list[int] | None = None, **leader: Any) -> FollowerController:
+    scenario = parse_scenario({
+        "swarm": {"n_robots": n},
+        "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
+        "leader": {"strategy": "hierarchical", "leader_id": 0, **leader},
+        "adaptive": {"enabled": False},
+    })
+    return FollowerController(scenario, build_path(scenario.path), 0, np.asarray(hop, dtype=np.int64),
+                              tail=None if tail is None else np.asarray(tail, dtype=np.int64))
+
+
+def _leader_rows(k: int) -> tuple[list[list[float]], TableView]:
+    """The leader at the origin with k followers at Rd behind it, each heard by the leader."""
+    believed = [[0.0, 0.0, 0.0]] + [[-RD, RD * (j - k / 2), 0.0] for j in range(k)]
+    view = _table([0] * k, list(range(1, k + 1)), believed[1:], [1] * k)
+    return believed, view
+
+
+@pytest.mark.parametrize(("k", "share"), [(1, 0.0), (2, 0.5), (3, 1.0), (4, 1.0)])
+def test_a_waiting_leader_scales_its_guidance_by_the_neighbours_it_hears(k: int, share: float):
+    believed, view = _leader_rows(k)
+    free = _step(_variant(k + 1, [0] + [1] * k), believed, view).f_guidance[0]
+    waiting = _step(_variant(k + 1, [0] + [1] * k, leader_wait="table"), believed, view).f_guidance[0]
+    np.testing.assert_allclose(waiting, share * free)
+
+
+@pytest.mark.parametrize(("depth", "share"), [(3, 1.0), (5, 1.0), (6, 0.5), (7, 0.0)])
+def test_a_depth_paced_leader_slows_as_the_swarm_behind_it_deepens(depth: int, share: float):
+    believed, view = _leader_rows(3)
+    tail = [depth, 1, 1, 1]
+    free = _step(_variant(4, [0, 1, 1, 1]), believed, view).f_guidance[0]
+    paced = _step(_variant(4, [0, 1, 1, 1], tail=tail, leader_wait="depth", wait_depth=5),
+                  believed, view).f_guidance[0]
+    np.testing.assert_allclose(paced, share * free)
+
+
+def test_a_depth_paced_leader_takes_the_first_depth_it_hears_plus_two_as_its_limit():
+    believed, view = _leader_rows(3)
+    tail = np.array([3, 1, 1, 1])
+    ctrl = _variant(4, [0, 1, 1, 1], tail=list(tail), leader_wait="depth")
+    _step(ctrl, believed, view)
+    assert ctrl.wait_depth == 5
+
+
+def test_a_lost_follower_keeps_heading_where_its_guides_were_the_paper_one_stands_still():
+    # Round 1: follower 1 hears its guide (index 0) 290 m ahead along +x. Round 2: the entry is gone.
+    believed = [[5000.0, 3000.0, 0.0], [0.0, 0.0, 0.0]]
+    heard = _table([1], [0], [[290.0, 0.0, 0.0]], [0])
+    alone = _table([], [], np.zeros((0, 3)), [])
+    for rule, moves in (("stop", False), ("heading", True)):
+        ctrl = _variant(2, [0, 1], lost_follower=rule)
+        _step(ctrl, believed, heard)
+        out = _step(ctrl, believed, alone)
+        assert bool(out.velocity[1, 0] > 1.0) is moves, rule
+        np.testing.assert_allclose(out.velocity[1, 1:], 0.0, atol=1e-9)
+
+
+def test_a_lost_followers_heading_fades_with_the_time_it_has_been_lost():
+    believed = [[5000.0, 3000.0, 0.0], [0.0, 0.0, 0.0]]
+    ctrl = _variant(2, [0, 1], lost_follower="heading", lost_heading_s=10.0)
+    _step(ctrl, believed, _table([1], [0], [[290.0, 0.0, 0.0]], [0]))
+    alone = _table([], [], np.zeros((0, 3)), [])
+    speeds = [float(_step(ctrl, believed, alone).velocity[1, 0]) for _ in range(40)]
+    assert speeds[0] > speeds[19] > speeds[39] > 0.0
+
+
+@pytest.mark.parametrize(("weight", "pulled"), [(0.0, False), (0.3, True)])
+def test_rear_attraction_lets_a_follower_feel_the_robots_behind_it(weight: float, pulled: bool):
+    # Follower 1 (index 1) with a robot of index 2 at 290 m behind it, in range but beyond Rd.
+    believed = [[5000.0, 3000.0, 0.0], [0.0, 0.0, 0.0]]
+    out = _step(_variant(3, [0, 1, 2], rear_attraction=weight), believed + [[-290.0, 0.0, 0.0]],
+                _table([1], [2], [[-290.0, 0.0, 0.0]], [2]))
+    assert bool(out.velocity[1, 0] < -0.1) is pulled

@@ -232,3 +232,17 @@ def test_front_choice_picks_the_robot_furthest_along_the_first_leg():
 def test_explicit_leader_id_wins():
     pos = np.zeros((3, 3))
     assert choose_leader(pos, np.zeros((2, 3)), leader_id=2, choice="centre") == 2
+
+
+def test_a_robots_tail_is_the_largest_index_heard_of_behind_it():
+    from netswarm.protocol.hierarchy import tail_hops
+
+    # Chain 0 - 1 - 2 - 3 (indices 0..3); robot 1 also hears robot 4, a stray with no index.
+    owner = np.array([0, 1, 1, 1, 2, 2, 3])
+    nbr = np.array([1, 0, 2, 4, 1, 3, 2])
+    hop = np.array([0, 1, 2, 3, NO_HOP])
+    tails_heard = np.array([3, 3, 3, 9, 3, 3, 3])  # what each row's HELLO advertised
+    tail = tail_hops(owner, hop[nbr], tails_heard, hop)
+    # Robot 0 takes robot 1's tail (index 1 > 0); robot 1 takes robot 2's but not the stray's (no index)
+    # nor robot 0's (index 0 is not behind it); robot 3 has nobody behind it.
+    np.testing.assert_array_equal(tail, [3, 3, 3, 3, NO_HOP])

@@ -26,6 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import Scenario, Strategy
+from netswarm.control.adaptive import weights_from_ratio
+from netswarm.control.forces import resultant_force
 from netswarm.control.motion import (
     LeaderlessController,
 )
@@ -34,6 +36,10 @@ from netswarm.protocol.neighbours import TableView
 from netswarm.radio.packets import NO_HOP
 
 __all__ = ["FollowerController", "RoleController", "attraction_mask", "attraction_rows"]
+
+WAIT_DEPTH_SPARE = 2
+"""Hops the swarm may deepen beyond the depth the leader first hears of before it slows
+(``leader.leader_wait = "depth"`` without ``wait_depth``)."""
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -79,6 +85,7 @@ class RoleController(LeaderlessController):
         super().__init__(scenario, path)
         self.hop_index = hop_index
         self.egalitarian = egalitarian
+        self.rear_weight = scenario.leader.rear_attraction
         # Leaders attracted by eq. (4) over all neighbours (True) or by eq. (7)'s set, l_j < 0 (False).
         self.leader_attracted = True
         # Which rows attracted their owner in the last round (eq. (7)); all of them before travel.
@@ -95,6 +102,11 @@ class RoleController(LeaderlessController):
         if not self.leader_attracted:
             # The leader's rule is the same under both strategies (Fig. 9 compares the followers' rules).
             self.attracting &= ~(self.is_leader[view.owner] & rows_travel)
+        if self.rear_weight > 0.0:
+            # A weaker pull from the rows eq. (7) leaves out (neighbours behind in the hierarchy), so a
+            # follower does not leave the robots behind it.
+            rear = ~self.attracting & self.is_follower[view.owner] & rows_travel
+            return f_a_edge * np.where(rear, self.rear_weight, self.attracting.astype(float))[:, None]
         return f_a_edge * self.attracting[:, None]
 
 
@@ -102,19 +114,86 @@ class FollowerController(RoleController):
     """Table II for the leader and Table III (or the egalitarian rule) for every follower, vectorised.
 
     ``hop_index`` is the array the hierarchy protocol updates in place; row i is robot i's own index.
+    ``leader.leader_wait`` and ``leader.lost_follower`` switch on the rules beyond the paper (see
+    :class:`netswarm.config.LeaderConfig`); both read only the robot's own table and own past commands.
     """
 
-    def __init__(self, scenario: Scenario, path: Path, leader: int, hop_index: IntArray) -> None:
+    def __init__(self, scenario: Scenario, path: Path, leader: int, hop_index: IntArray,
+                 tail: IntArray | None = None) -> None:
         if scenario.leader.strategy is Strategy.LEADERLESS:
             raise ValueError("FollowerController needs leader.strategy hierarchical or egalitarian")
         super().__init__(scenario, path, hop_index,
                          egalitarian=scenario.leader.strategy is Strategy.EGALITARIAN)
         self.strategy = scenario.leader.strategy
         self.leader = leader
-        self.leader_attracted = scenario.leader.leader_attraction == "all"
+        lc = scenario.leader
+        self.leader_attracted = lc.leader_attraction == "all"
+        self.leader_wait = lc.leader_wait
+        # The leader's own tail (protocol.hierarchy.tail_hops), updated in place by the protocol.
+        self.tail = tail if tail is not None else np.full(self.n, NO_HOP, dtype=np.int64)
+        self.wait_depth: int | None = lc.wait_depth
+        self.lost_heading = lc.lost_follower == "heading"
+        # Lost followers' memory (lost_follower = "heading"): last heading while on the hierarchy, and
+        # how long each has been lost.
+        self.heading = np.zeros((self.n, 3))
+        self.lost_s = np.zeros(self.n)
+        self.lost = np.zeros(self.n, dtype=bool)
+        self._degree = np.zeros(self.n, dtype=np.int64)
         self.is_leader[leader] = True
         self.is_follower[:] = True
         self.is_follower[leader] = False
         # Followers do not know P: their waypoint index stays at its initial value and is never read.
         self.knows_path[:] = False
         self.knows_path[leader] = True
+
+    def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
+        self._degree = np.bincount(view.owner, minlength=self.n)
+        if self.leader_wait == "none":
+            return
+        # The leader moves on only as fast as its own table says its followers are with it. One
+        # neighbour is a chain's end, not a swarm: full guidance from wait_neighbours on, none with one
+        # or none, linear between.
+        k = self.cfg.leader.wait_neighbours
+        share = min(1.0, max(0.0, (self._degree[self.leader] - 1) / (k - 1)))
+        if self.leader_wait == "depth":
+            depth = int(self.tail[self.leader])
+            if self.wait_depth is None and depth > 0:
+                # The depth it first hears of in travel, with two hops to spare: what a compact swarm
+                # spans (one hop to spare made N = 20 wait so often under bursty loss that one of six
+                # seeds never arrived in 6,000 s; an explicit wait_depth overrides it).
+                self.wait_depth = depth + WAIT_DEPTH_SPARE
+            if self.wait_depth is not None and depth > self.wait_depth:
+                # The swarm has stretched: slow down, and wait once it is two hops deeper than that.
+                share *= max(0.0, 1.0 - (depth - self.wait_depth) / 2.0)
+        f_g[self.leader] *= share
+
+    def _lost_guidance(self, believed: FloatArray, view: TableView, f_g: FloatArray, f_rs: FloatArray,
+                       f_t: FloatArray, travelling: BoolArray) -> None:
+        if not self.lost_heading:
+            return
+        # The hierarchy's gradient at each follower: towards the centroid of the rows that may attract it
+        # (eq. (7)'s set: its lower-index neighbours). Lost: a travelling follower with no such row.
+        w = self.attracting.astype(float)
+        count = np.bincount(view.owner, weights=w, minlength=self.n)
+        lost = self.is_follower & travelling & (count == 0)
+        on = self.is_follower & travelling & (count > 0)
+        if on.any():
+            centroid = np.stack([np.bincount(view.owner, weights=w * view.position[:, k], minlength=self.n)
+                                 for k in range(3)], axis=1)[on] / count[on][:, None]
+            toward = centroid - believed[on]
+            norm = np.sqrt(np.einsum("ij,ij->i", toward, toward))
+            ok = norm > 1e-9
+            rows = np.flatnonzero(on)[ok]
+            self.heading[rows] = toward[ok] / norm[ok][:, None]
+        period = self.cfg.motion.control_period_s
+        self.lost_s = np.where(lost, self.lost_s + period, 0.0)
+        self.lost = lost
+        idx = np.flatnonzero(lost & (np.abs(self.heading).sum(axis=1) > 0.0))
+        if idx.shape[0] == 0:
+            return
+        # Keep going the way the hierarchy last pointed, fading: a guidance force of eq. (1)'s cap.
+        cap = self.cfg.motion.guidance_cap_m or 100.0
+        fade = np.exp(-self.lost_s[idx] / self.cfg.leader.lost_heading_s)
+        f_g[idx] = self.heading[idx] * (cap * fade)[:, None]
+        beta_g, beta_t = weights_from_ratio(self.beta_ratio[idx])
+        f_rs[idx] = resultant_force(f_g[idx], f_t[idx], beta_g, beta_t)

@@ -184,13 +184,23 @@ class LeaderlessController:
             else:
                 f_g[guided] = lane_guidance_force(believed[guided], wp[nxt - 1], wp[nxt], m.lateral_gain,
                                                   m.guidance_cap_m)
+            self._scale_guidance(f_g, view)
             beta_g, beta_t = weights_from_ratio(self.beta_ratio[guided])
             f_rs[guided] = resultant_force(f_g[guided], f_t[guided], beta_g, beta_t)
+            self._lost_guidance(believed, view, f_g, f_rs, f_t, travelling)
         vel = velocity_from_force(f_rs, m.v_max_mps, m.force_scale_m)
         if self.cfg.swarm.dimensions == 2:
             vel[:, 2] = 0.0
         vel[self.arrived | ~active] = 0.0
         return ControlOutput(vel, f_g, f_t, f_rs, newly)
+
+    # Hooks for the leader/follower rules beyond the paper (control.follower); none in Table II.
+    def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
+        """Scale rows of F_G in place before eq. (5)."""
+
+    def _lost_guidance(self, believed: FloatArray, view: TableView, f_g: FloatArray, f_rs: FloatArray,
+                       f_t: FloatArray, travelling: BoolArray) -> None:
+        """Give robots without a guidance force one in place (rows of F_G and F_RS)."""
 
     def _arrivals(self, believed: FloatArray, view: TableView, dist: FloatArray,
                   active: BoolArray) -> IntArray:

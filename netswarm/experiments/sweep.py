@@ -82,6 +82,9 @@ def _digest(value: Any, length: int) -> str:
 LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("run.start", "oracle", ("run.start_delay_s", "run.start_hops")),
     ("motion.neighbour_estimate", "last_heard", ()),
+    ("leader.leader_wait", "none", ("leader.wait_neighbours", "leader.wait_depth")),
+    ("leader.lost_follower", "stop", ("leader.lost_heading_s",)),
+    ("leader.rear_attraction", 0.0, ()),
 )
 
 

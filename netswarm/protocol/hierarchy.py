@@ -21,6 +21,11 @@ Two rules, both pure functions of a robot's own table rows and own state:
 
 Indices are recomputed at every control round from the freshly flushed tables (the paper updates "on
 every HELLO received"; nothing reads the index in between, so the two agree at every point it is read).
+
+Beyond the paper, the HELLO also carries each robot's *tail* (:func:`tail_hops`): the largest hop index
+it has heard of behind it — its own, or the tail of a neighbour with a larger index than its own. Tails
+flow back up the hierarchy, so the leader's tail is the swarm's depth in hops as far as news of it has
+reached the leader; ``leader.leader_wait = "depth"`` paces the leader by it (control.follower).
 """
 
 from __future__ import annotations
@@ -36,10 +41,21 @@ from netswarm.protocol.neighbours import TableView
 from netswarm.radio.packets import NO_HOP
 
 __all__ = ["HopIndexProtocol", "RobustHopState", "choose_leader", "lowest_per_owner", "paper_hop_indices",
-           "robust_hop_indices"]
+           "robust_hop_indices", "tail_hops"]
+
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+
+def tail_hops(owner: IntArray, nbr_hop: IntArray, nbr_tail: IntArray, own_hop: IntArray) -> IntArray:
+    """Each robot's tail: the largest of its own index and the tails its table rows advertise from
+    neighbours whose index is larger than its own (the robots behind it). ``NO_HOP`` robots have none."""
+    tail = own_hop.copy()
+    mine = own_hop[owner]
+    behind = (mine != NO_HOP) & (nbr_hop != NO_HOP) & (nbr_hop > mine)
+    np.maximum.at(tail, owner[behind], nbr_tail[behind])
+    return tail
 BoolArray = NDArray[np.bool_]
 
 _NONE = np.iinfo(np.int64).max
@@ -119,6 +135,7 @@ class HopIndexProtocol:
         self.hop = np.full(n_robots, NO_HOP, dtype=np.int64)
         self.hop[leader] = 0
         self.epoch = np.full(n_robots, -1, dtype=np.int64)
+        self.tail = np.full(n_robots, NO_HOP, dtype=np.int64)
         self.rounds = 0
         self.state = RobustHopState.empty(n_robots)
 
@@ -137,6 +154,8 @@ class HopIndexProtocol:
             self.epoch[:] = epoch
         self.epoch[self.leader] = self.rounds
         self.rounds += 1
+        if view.tail_hops.shape[0] == view.size:  # hand-built views carry no tails
+            self.tail[:] = tail_hops(view.owner, view.hop_index, view.tail_hops, self.hop)
 
 
 def choose_leader(positions: FloatArray, waypoints: FloatArray, *, leader_id: int | None,

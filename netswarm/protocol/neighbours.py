@@ -51,6 +51,7 @@ class TableView:
     start_at_s: FloatArray = field(default_factory=lambda: np.zeros(0, dtype=np.float64))
     # The velocity each entry's HELLO advertised; empty in hand-built views.
     velocity: FloatArray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.float64))
+    tail_hops: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def size(self) -> int:
@@ -117,6 +118,7 @@ class NeighbourTables:
         self._ready_hops = np.zeros(cap, dtype=np.int64)
         self._start_at = np.full(cap, np.inf)
         self._vel = np.zeros((cap, 3))
+        self._tail = np.full(cap, -1, dtype=np.int64)
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
@@ -145,6 +147,7 @@ class NeighbourTables:
         self._ready_hops = grown(self._ready_hops, 0)
         self._start_at = grown(self._start_at, np.inf)
         self._vel = grown(self._vel, 0.0)
+        self._tail = grown(self._tail, -1)
         self._cap = cap
 
     def __len__(self) -> int:
@@ -223,6 +226,7 @@ class NeighbourTables:
         self._ready_hops[sl] = f[:, 12].astype(np.int64)
         self._start_at[sl] = f[:, 13]
         self._vel[sl] = f[:, 14:17]
+        self._tail[sl] = f[:, 17].astype(np.int64)
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -291,5 +295,5 @@ class NeighbourTables:
             role=self._role[slots], hop_index=self._hop[slots], arrived=self._arrived[slots],
             leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
             claim_epoch=self._claim_epoch[slots], ready_hops=self._ready_hops[slots],
-            start_at_s=self._start_at[slots], velocity=self._vel[slots],
+            start_at_s=self._start_at[slots], velocity=self._vel[slots], tail_hops=self._tail[slots],
         )

@@ -4,10 +4,13 @@ The paper starts travel once "the network is biconnected" (§IV-A) — a fact ab
 that no robot can observe. ``run.start = "flood"`` (the default; ``"oracle"`` keeps the paper's global
 test, in ``sim.py``) replaces it with a rule every robot performs from what it holds itself:
 
-1. **Local readiness.** Robot i is *ready* when it has settled (its own speed is at most a tenth of
-   V_max, the oracle's own test, applied to i alone), has at least two neighbours in its table (a robot
-   with one neighbour hangs on a cut vertex, so two is the local necessary condition of biconnectivity)
-   and ``run.init_min_s`` has passed.
+1. **Local readiness.** Robot i is *ready* when it has settled at least once since ``run.init_min_s``
+   (its own speed was at most a tenth of V_max — the oracle's test, applied to i alone) and has at least
+   two neighbours in its table now (a robot with one neighbour hangs on a cut vertex, so two is the local
+   necessary condition of biconnectivity). Settling is remembered, not re-tested every round: under
+   loss a settled robot's speed keeps crossing the threshold as entries lapse and return, and each
+   crossing would reset the count around it (at 30 % Bernoulli loss, N = 20-30 swarms then never
+   counted to N - 1 before the deadline: 59 of 59 seeds).
 2. **Readiness spreads.** Each HELLO carries a count h: 0 for a robot that is not ready, else one more
    than the smallest count in its own table, capped at H (``run.start_hops``, default N - 1). A count of
    h means "no robot within h - 1 hops of me is unready, as far as I have heard"; H = N - 1 hops reach
@@ -43,6 +46,7 @@ MIN_DEGREE = 2
 """Neighbours a robot needs in its table to call itself ready: biconnectivity's local condition."""
 
 
+
 def readiness_counts(owner: IntArray, neighbour_count: IntArray, ready: BoolArray, cap: int) -> IntArray:
     """Step 2's count for every robot: 0 if not ``ready``, else 1 + the smallest count among its own
     table rows (``neighbour_count``, aligned with ``owner``), capped at ``cap``."""
@@ -75,6 +79,7 @@ class StartProtocol:
         self.start_at_s = np.full(n_robots, np.inf)  # advertised start time (step 3); inf: none yet
         self.started = np.zeros(n_robots, dtype=bool)
         self.started_at_s = np.full(n_robots, np.nan)
+        self.settled = np.zeros(n_robots, dtype=bool)  # has settled at least once (step 1)
 
     def update(self, view: TableView, own_speed_mps: FloatArray, alive: BoolArray,
                now_s: float) -> StartRound:
@@ -82,8 +87,9 @@ class StartProtocol:
         commanded speed; ``view`` the tables as they stand this round."""
         n = self.n
         degree = np.bincount(view.owner, minlength=n)
-        settled = own_speed_mps <= self.settle_speed_mps
-        ready = alive & (now_s >= self.min_s) & settled & (degree >= MIN_DEGREE)
+        if now_s >= self.min_s:
+            self.settled |= own_speed_mps <= self.settle_speed_mps
+        ready = alive & self.settled & (degree >= MIN_DEGREE)
         counts = readiness_counts(view.owner, view.ready_hops, ready, self.hops)
         # A started robot is past initialisation: it holds nobody back.
         self.ready_hops = np.where(self.started, self.hops, counts)

@@ -50,3 +50,5 @@ class Hello(NamedTuple):
     vx_mps: float = 0.0
     vy_mps: float = 0.0
     vz_mps: float = 0.0
+    # The largest hop index heard of behind the sender (protocol.hierarchy.tail_hops); -1: none.
+    tail_hops: int = -1
