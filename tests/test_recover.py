@@ -16,6 +16,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap.records import Header, Metadata
@@ -198,10 +199,15 @@ def test_recover_of_a_file_that_is_not_mcap_is_bad_input_and_writes_nothing(
 
 # ------------------------------------------------------------------------------- metrics of a cut log
 def test_metrics_of_a_log_cut_after_some_arrivals_claim_no_arrival_or_travel_time(tmp_path: Path) -> None:
-    sc = small_scenario()  # robots arrive at 131.0-132.5 s; cut in between
+    sc = small_scenario()
+    # When the robots arrive, from an unrecorded run of the same scenario: cut the log after the first.
+    first = run(sc)
+    arrive_at = np.sort(first.arrival_times_s + first.metrics.init_time_s)
+    assert arrive_at[0] < arrive_at[-1], "the case needs arrivals at different rounds"
+    cut_s = float(arrive_at[0])
 
     def cut(now: float, total: float) -> None:
-        if now >= 131.5:
+        if now >= cut_s:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt), McapRecorder(sc, sc.seed, path=tmp_path / "c.mcap") as rec:
@@ -213,7 +219,7 @@ def test_metrics_of_a_log_cut_after_some_arrivals_claim_no_arrival_or_travel_tim
     d = lm.as_dict()
     assert lm.unknown == UNKNOWN_BEFORE_END
     assert d["travel_time_s"] is None and d["arrived_fraction"] is None and d["timed_out"] is None
-    assert d["packets_sent"] > 0 and d["sim_time_s"] == lm.recorded_until_s == 131.5
+    assert d["packets_sent"] > 0 and d["sim_time_s"] == lm.recorded_until_s == cut_s
 
 
 # ------------------------------------------------------------------------------- failed writes
