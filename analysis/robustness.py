@@ -94,8 +94,8 @@ def _stale_point(r: Row) -> tuple[int, float, str]:
 
 def staleness(rows: list[Row]) -> str:
     """Last-heard against dead-reckoned neighbours: T, E_ff on progress, chatter, per point."""
-    out = ["| condition | neighbours | runs | T (s) | E_ff (progress) | chatter, mean abs(dv) per round (m/s) "
-           "| all arrived | member loss |", "|---|---|---|---|---|---|---|---|"]
+    out = ["| condition | neighbours | runs | T (s) | E_ff (progress) | chatter, mean abs(dv) per round "
+           "(m/s) | all arrived | member loss |", "|---|---|---|---|---|---|---|---|"]
     cells = _group(rows, _stale_point, lambda r: _p(r, "motion.neighbour_estimate"))
     for (point, est), rs in sorted(cells.items(), key=lambda kv: (kv[0][0][:2], kv[0][1])):
         out.append(f"| {point[2]} | {est} | {len(rs)} | {mean_ci(r['travel_time_s'] for r in rs).fmt(1)} | "

@@ -272,7 +272,7 @@ def test_a_lost_followers_heading_fades_with_the_time_it_has_been_lost():
 @pytest.mark.parametrize(("weight", "pulled"), [(0.0, False), (0.3, True)])
 def test_rear_attraction_lets_a_follower_feel_the_robots_behind_it(weight: float, pulled: bool):
     # Follower 1 (index 1) with a robot of index 2 at 290 m behind it, in range but beyond Rd.
-    believed = [[5000.0, 3000.0, 0.0], [0.0, 0.0, 0.0]]
-    out = _step(_variant(3, [0, 1, 2], rear_attraction=weight), believed + [[-290.0, 0.0, 0.0]],
+    believed = [[5000.0, 3000.0, 0.0], [0.0, 0.0, 0.0], [-290.0, 0.0, 0.0]]
+    out = _step(_variant(3, [0, 1, 2], rear_attraction=weight), believed,
                 _table([1], [2], [[-290.0, 0.0, 0.0]], [2]))
     assert bool(out.velocity[1, 0] < -0.1) is pulled
