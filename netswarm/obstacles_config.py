@@ -37,6 +37,7 @@ __all__ = [
     "ObstaclesConfig",
     "RejoinRule",
     "SphereObstacle",
+    "WalkerTopology",
     "check_obstacles",
 ]
 
@@ -113,6 +114,22 @@ class FollowPlane(StrEnum):
     HORIZONTAL = "horizontal"
 
 
+class WalkerTopology(StrEnum):
+    """What the walker's topology force may do to its boundary walk (control.obstacle_motion).
+
+    netswarm combines the walk direction (as F_G) with the walker's topology force by eq. (5), so that
+    the leader does not outrun its followers; Algorithm 4.1 itself only says "move along boundary".
+    ``bounded`` (default): the topology force may slow the walk but not hold it — in a round where the
+    walker's resultant along its walk falls below 5 % of its guidance term, the topology force's
+    component against the walk is left out. ``full``: eq. (5) as is, whatever it does to the walk; a
+    leader whose walk turns back into its own followers can be held still by their repulsion for ever
+    (issue #13: a hierarchical leader at a yawed box, 0 of 20 arrived in 20,000 s).
+    """
+
+    BOUNDED = "bounded"
+    FULL = "full"
+
+
 class ObstaclesConfig(_Frozen):
     """Obstacles and the avoidance behaviour of Table IV.
 
@@ -120,7 +137,8 @@ class ObstaclesConfig(_Frozen):
     walks the boundary at ``standoff_m`` from the surface (default D, so U and V lie on the circle of
     radius R_obs + D of eq. (11)). ``rejoin_tolerance_m``: how close the leader's step must come to the
     path to count as reaching V. ``loop_radius_m`` (default 0.1 standoff): how close to U counts as
-    coming back to U. ``follow_plane``: see :class:`FollowPlane`. ``release_after_m`` and
+    coming back to U. ``follow_plane``: see :class:`FollowPlane`. ``walker_topology``: see
+    :class:`WalkerTopology`. ``release_after_m`` and
     ``election_lease_s`` tune the temporary-leader election of leaderless swarms.
     """
 
@@ -132,6 +150,7 @@ class ObstaclesConfig(_Frozen):
     rejoin_tolerance_m: PositiveFloat = 5.0
     loop_radius_m: PositiveFloat | None = None
     follow_plane: FollowPlane = FollowPlane.NORMAL
+    walker_topology: WalkerTopology = WalkerTopology.BOUNDED
     # Leaderless swarms (Algorithm 4.3): the temporary leader releases its election once it has travelled
     # release_after_m past V (it cannot see when the last robot is round); followers give up an election
     # whose leader's heartbeat has not advanced for election_lease_s (protocol.election).

@@ -133,20 +133,24 @@ class FollowMode(StrEnum):
 
 
 class BoundaryEvent(StrEnum):
-    """What a round of :func:`boundary_step` did: started at U, resumed at V, skipped P_{i+1}, or came
-    back to U with no waypoint left to skip (the destination lies inside the obstacle)."""
+    """What a round of :func:`boundary_step` did: started at U, resumed at V, skipped P_{i+1}, came
+    back to U with no waypoint left to skip (the destination lies inside the obstacle), or — in 3-D —
+    came back to U although P_{i+1} is reachable (V was missed: the walk goes round once more, with a
+    wider rejoin tolerance)."""
 
     HIT = "hit"
     RESUME = "resume"
     SKIP = "skip"
     UNREACHABLE = "unreachable"
+    LOOP = "loop"
 
 
 @dataclass(frozen=True)
 class BoundaryParams:
     """The walk's settings (fields as in :class:`ObstaclesConfig`, whose defaults are the only ones: build
     it with :meth:`from_config`); ``horizontal`` forces the following plane to be horizontal (a 2-D swarm,
-    or ``follow_plane = "horizontal"``)."""
+    or ``follow_plane = "horizontal"``); ``planar``: the swarm is 2-D (the walk cannot leave its plane, so
+    the 3-D rules below — the crossing test for V, the reachable-waypoint check at U — are not needed)."""
 
     detection_range_m: float
     standoff_m: float | None
@@ -155,12 +159,14 @@ class BoundaryParams:
     rejoin_tolerance_m: float
     loop_radius_m: float | None
     horizontal: bool
+    planar: bool = False
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig, dimensions: int = 3) -> BoundaryParams:
         return cls(cfg.detection_range_m, cfg.standoff_m, cfg.hand_rule, cfg.rejoin,
                    cfg.rejoin_tolerance_m, cfg.loop_radius_m,
-                   horizontal=dimensions == 2 or cfg.follow_plane is FollowPlane.HORIZONTAL)
+                   horizontal=dimensions == 2 or cfg.follow_plane is FollowPlane.HORIZONTAL,
+                   planar=dimensions == 2)
 
     @property
     def standoff(self) -> float:
@@ -183,11 +189,13 @@ class Following:
     """Walking the boundary of obstacle ``obstacle`` since the hit point U (arrays are never mutated).
 
     ``hand`` is +1 for the left-hand rule, -1 for the right; ``plane_normal`` is the following plane's
-    "up"; the line to rejoin runs from ``anchor`` (P_i at the hit) to waypoint ``target``;
-    ``hit_progress_m`` is U's position along it. ``loop_point`` is U moved along the normal onto the
-    offset surface the walk keeps to — the point a full loop passes again even when U was detected
-    closer than the standoff; ``left_hit`` is set once the robot is ``loop_radius`` away from it (so
-    that coming back can be told from not having left).
+    "up" and ``plane_origin`` a point of it (P_i, so that the plane contains the segment; U for a
+    horizontal walk in 3-D, which keeps U's altitude); the line to rejoin runs from ``anchor`` (P_i at
+    the hit) to waypoint ``target``; ``hit_progress_m`` is U's position along it. ``loop_point`` is U
+    moved along the normal onto the offset surface the walk keeps to — the point a full loop passes
+    again even when U was detected closer than the standoff; ``left_hit`` is set once the robot is
+    ``loop_radius`` away from it (so that coming back can be told from not having left). ``loops``
+    counts 3-D returns to U with P_{i+1} reachable (each widens the crossing tolerance).
     """
 
     obstacle: int
@@ -201,6 +209,8 @@ class Following:
     left_hit: bool
     previous: FloatArray
     heading: FloatArray
+    plane_origin: FloatArray
+    loops: int = 0
     mode: ClassVar[FollowMode] = FollowMode.FOLLOWING
 
 
@@ -254,7 +264,7 @@ def _follow_direction(st: Following, pos: FloatArray, dist_m: float, normal: Flo
     n_p = _unit(n_p)
     tangent = st.hand * np.cross(m, n_p)
     e_r = float(np.clip((dist_m - standoff_m) / standoff_m, -1.0, 1.0))
-    e_p = float(np.clip(m @ (pos - st.anchor) / standoff_m, -1.0, 1.0))
+    e_p = float(np.clip(m @ (pos - st.plane_origin) / standoff_m, -1.0, 1.0))
     return _unit(tangent - _K_RADIAL * e_r * n_p - _K_PLANE * e_p * m)
 
 
@@ -320,8 +330,11 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         else:
             hand = 1 if params.hand_rule is HandRule.LEFT else -1
         loop_point = pos + (params.standoff - d_k) * n_k
+        # A horizontal walk in 3-D keeps U's altitude: the plane through P_i would pull the robot to P_i's
+        # altitude, where a climbing or descending segment may never be met.
+        origin = pos.copy() if params.horizontal and not params.planar else anchor.copy()
         st = Following(int(k), hand, pos.copy(), loop_point, anchor.copy(), m, next_index,
-                       _progress_on(anchor, goal, pos), False, pos.copy(), s)
+                       _progress_on(anchor, goal, pos), False, pos.copy(), s, origin)
         heading = _follow_direction(st, pos, d_k, n_k, params.standoff)
         return BoundaryStep(replace(st, heading=heading), heading, next_index, BoundaryEvent.HIT,
                             pos.copy())
@@ -355,7 +368,56 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
         v = starts[c] + t[c] * (ends[c] - starts[c])
         if not _blocked(shape, v, ends[c], params.standoff, ends_idx[c] == last):
             return ends_idx[c], v
-    return None
+    if params.planar:
+        return None
+    return _crossing_point(st, pos, shape, starts, ends, cum, lengths, np.array(ends_idx), last, params)
+
+
+def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatArray, ends: FloatArray,
+                    cum: FloatArray, lengths: FloatArray, ends_idx: NDArray[np.int64], last: int,
+                    params: BoundaryParams) -> tuple[int, FloatArray] | None:
+    """3-D: V where this round's move crosses the plane through a segment spanned by it and the following
+    plane's "up" (the segment's "curtain" across the walk), near enough to the segment.
+
+    In 2-D a walk round the obstacle must cross the line; in 3-D meeting a line is a codimension-2 event,
+    and the walker — held in its plane by a proportional correction against its topology force — runs
+    some metres out of the plane (13 m in issue #13's sphere case), so a move never passes within
+    ``rejoin_tolerance_m`` of the line and V is never found. The curtain is met by any walk that goes
+    round in the plane; the out-of-plane offset at the crossing must be within the loop radius, doubled
+    for each 3-D return to U (capped at the standoff), so that a walk drifting further still ends. A
+    horizontal walk keeps U's altitude and may meet a climbing segment any distance above or below it.
+    """
+    m = st.plane_normal
+    move = pos - st.previous
+    reach = np.inf if params.horizontal else min(params.loop_radius * 2.0**st.loops, params.standoff)
+    found: list[tuple[float, int, FloatArray]] = []
+    for c in range(starts.shape[0]):
+        seg = ends[c] - starts[c]
+        w = np.cross(seg, m)
+        w_len = float(np.sqrt(w @ w))
+        if lengths[c] <= 0.0 or w_len <= 1e-9 * lengths[c]:
+            continue  # the segment runs along "up": it has no curtain across the walk
+        w = w / w_len
+        before, after = float((st.previous - starts[c]) @ w), float((pos - starts[c]) @ w)
+        if before == after or before * after > 0.0 or (before == 0.0 and after != 0.0):
+            continue  # no sign change in this move (a start exactly on the curtain was counted before)
+        q = st.previous + (before / (before - after)) * move
+        along = float((q - starts[c]) @ seg) / (lengths[c] * lengths[c])
+        if not 0.0 <= along <= 1.0:
+            continue
+        v = starts[c] + along * seg
+        progress = float(cum[c] + along * lengths[c])
+        if float(np.linalg.norm(q - v)) > reach or progress <= st.hit_progress_m + params.rejoin_tolerance_m:
+            continue
+        final = int(ends_idx[c]) == last
+        if _blocked(shape, v, ends[c], params.standoff, final) or \
+                _blocked(shape, q, ends[c], params.standoff, final):
+            continue
+        found.append((progress, int(ends_idx[c]), v))
+    if not found:
+        return None
+    _, idx, v = max(found, key=lambda f: f[0])
+    return idx, v
 
 
 def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatArray, next_index: int,
@@ -379,21 +441,35 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         return BoundaryStep(FREE, None, rejoin[0], BoundaryEvent.RESUME, rejoin[1])
 
     event: BoundaryEvent | None = None
-    target, progress, left = state.target, state.hit_progress_m, state.left_hit
+    target, progress, left, loops = state.target, state.hit_progress_m, state.left_hit, state.loops
     u, back = state.hit_point, state.loop_point
     if not left:
         left = float(np.linalg.norm(pos - back)) > params.loop_radius
     elif float(_segments_closest(state.previous, pos, back[None], back[None])[0][0]) <= params.loop_radius:
-        # Back at U: the waypoint is inside the obstacle. Take the next one, from the same P_i.
+        # Back at U: in 2-D the walk has gone round the whole obstacle without meeting the segment, so
+        # the waypoint is inside it: take the next one, from the same P_i. In 3-D the walk covers one
+        # closed curve, not the obstacle: coming back proves nothing about a waypoint at least the
+        # standoff from the obstacle (issue #13: waypoints 1.8 km away were skipped). It only means V was
+        # missed; walk round again, with a wider crossing tolerance.
         left = False
-        if target < wp.shape[0] - 1:
+        shape = obstacles.shapes[state.obstacle]
+        if not params.planar and not _blocked(shape, wp[target], wp[target], params.standoff,
+                                              target == wp.shape[0] - 1):
+            loops += 1
+            event = BoundaryEvent.LOOP
+        elif target < wp.shape[0] - 1:
             target += 1
             progress = _progress_on(state.anchor, wp[target], u)
             event = BoundaryEvent.SKIP
         else:
             event = BoundaryEvent.UNREACHABLE
     dist, normal = obstacles.shapes[state.obstacle].query(pos)
+    plane = state.plane_normal
+    if event is BoundaryEvent.SKIP and not params.horizontal:
+        # 3-D: the line to rejoin is now P_i P_{i+2}; turn the following plane to contain it, as at a hit.
+        plane = _plane_normal(_unit(wp[target] - state.anchor), normal[0])
+    state = replace(state, plane_normal=plane)
     heading = _follow_direction(state, pos, float(dist[0]), normal[0], params.standoff)
     st = replace(state, target=target, hit_progress_m=progress, left_hit=left, previous=pos.copy(),
-                 heading=heading)
+                 heading=heading, loops=loops)
     return BoundaryStep(st, heading, target, event, None if event is None else pos.copy())

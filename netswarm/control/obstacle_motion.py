@@ -5,8 +5,9 @@ obstacle, from each robot's believed position (its sensed obstacle placed in its
 
 * **walkers** — the leader, or a temporary leader (Algorithm 4.1): while it follows a boundary
   (:func:`control.avoidance.boundary_step`), its guidance force F_G points along the walk with the
-  magnitude cap of eq. (1) (``motion.guidance_cap_m``) and eq. (5) recombines it with its topology force;
-  the walk owns its waypoint index;
+  magnitude cap of eq. (1) (``motion.guidance_cap_m``) and eq. (5) recombines it with its topology force
+  — which may slow the walk, but (``walker_topology = "bounded"``) never hold it still; the walk owns its
+  waypoint index;
 * **everyone** within D (Algorithm 4.2's support force, Fig. 3(a)): the component of F_RS pushing into
   the obstacle is cancelled, then eq. (6) gives the velocity;
 * **encounters** (the trigger of Algorithm 4.3): a robot has one when an obstacle within D blocks the
@@ -39,12 +40,19 @@ from netswarm.control.forces import resultant_force, velocity_from_force
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.geometry.obstacles import Obstacles, segment_entry
 from netswarm.geometry.paths import Path
+from netswarm.obstacles_config import WalkerTopology
 
-__all__ = ["ObstacleMotion", "WalkEvent"]
+__all__ = ["WALK_FLOOR", "ObstacleMotion", "WalkEvent"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
+
+WALK_FLOOR = 0.05
+"""``bounded`` walker topology: below this fraction of its guidance term beta_G |F_G| along the walk, the
+walker is being held by its topology force. The fig10 sweep's walkers never come below 0.077 (seeds 1-3
+of N = 10 and 30, 5207 walking rounds), so it acts only where a walk would stop: issue #13's box stall
+falls to 0.000."""
 
 
 @dataclass(frozen=True)
@@ -151,11 +159,39 @@ class ObstacleMotion:
                 bg, bt = weights_from_ratio(controller.beta_ratio[i : i + 1])
                 f_rs[i] = resultant_force(f_g[i : i + 1], out.f_topology[i : i + 1], bg, bt)[0]
         support = apply_support_force(f_rs, believed, self.obstacles, self.detection_range_m)
+        if self.cfg.obstacles.walker_topology is WalkerTopology.BOUNDED:
+            held = self._held_walkers(support.force, f_g, controller, walking, active)
+            if held:
+                for i in held:
+                    # Followers the walk turns back into push the walker into the wall and back along
+                    # it; their repulsion can balance its guidance exactly. Drop the push against the
+                    # walk for this round: the walker moves on, its followers make way.
+                    heading = f_g[i] / float(np.linalg.norm(f_g[i]))
+                    f_t = out.f_topology[i] - min(float(out.f_topology[i] @ heading), 0.0) * heading
+                    bg, bt = weights_from_ratio(controller.beta_ratio[i : i + 1])
+                    f_rs[i] = resultant_force(f_g[i : i + 1], f_t[None], bg, bt)[0]
+                support = apply_support_force(f_rs, believed, self.obstacles, self.detection_range_m)
         vel = velocity_from_force(support.force, m.v_max_mps, m.force_scale_m)
         if self.cfg.swarm.dimensions == 2:
             vel[:, 2] = 0.0
         vel[controller.arrived | ~active] = 0.0
         return ControlOutput(vel, f_g, out.f_topology, support.force, out.newly_arrived), events
+
+    def _held_walkers(self, force: FloatArray, f_g: FloatArray, controller: LeaderlessController,
+                      walking: set[int], active: BoolArray) -> list[int]:
+        """Walkers following a boundary whose F_RS^1 along the walk is below ``WALK_FLOOR`` of their
+        guidance term beta_G |F_G|: their topology force is holding the walk."""
+        held = []
+        for i in sorted(walking):
+            if not active[i] or not self.following(i) or controller.arrived[i]:
+                continue
+            g = float(np.linalg.norm(f_g[i]))
+            if g == 0.0:
+                continue
+            bg, _ = weights_from_ratio(controller.beta_ratio[i : i + 1])
+            if float(force[i] @ f_g[i]) / g < WALK_FLOOR * float(bg[0]) * g:
+                held.append(i)
+        return held
 
     def released(self, robot: int) -> bool:
         """A temporary leader is done: it is not walking and has covered ``release_after_m`` since it
