@@ -121,7 +121,9 @@ class WalkerTopology(StrEnum):
     the leader does not outrun its followers; Algorithm 4.1 itself only says "move along boundary".
     ``bounded`` (default): the topology force may slow the walk but not hold it — in a round where the
     walker's resultant along its walk falls below 5 % of its guidance term, the topology force's
-    component against the walk is left out. ``full``: eq. (5) as is, whatever it does to the walk; a
+    component against the walk is left out — and, in 3-D, it does not push the walker out of its
+    following plane (its component across the plane is left out). ``full``: eq. (5) as is, whatever it
+    does to the walk (netswarm's earlier wiring); a
     leader whose walk turns back into its own followers can be held still by their repulsion for ever
     (issue #13: a hierarchical leader at a yawed box, 0 of 20 arrived in 20,000 s).
     """

@@ -108,8 +108,11 @@ def _params(**overrides: object) -> BoundaryParams:
     return BoundaryParams.from_config(ObstaclesConfig(**overrides))
 
 
-def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
-    """Kinematic loop: the boundary direction while following, else straight at the next waypoint."""
+def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000, drift=None):
+    """Kinematic loop: the boundary direction while following, else straight at the next waypoint.
+
+    ``drift`` (m per step) is added to every move while following: the push of a walker's topology force
+    out of its following plane, which the walk's proportional correction balances some metres out."""
     pos = np.array(waypoints[0] if start is None else start, dtype=float)
     state, idx = FREE, 1
     events, track = [], [pos.copy()]
@@ -128,6 +131,8 @@ def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
                 continue
             direction = to_goal / np.linalg.norm(to_goal)
         pos = pos + STEP_M * direction
+        if drift is not None and isinstance(state, Following):
+            pos = pos + np.asarray(drift, dtype=float)
         track.append(pos.copy())
     return np.array(track), events, idx
 
@@ -274,3 +279,60 @@ def test_boundary_params_follow_the_obstacles_config():
     assert not p.horizontal
     assert BoundaryParams.from_config(cfg, dimensions=2).horizontal
     assert BoundaryParams.from_config(ObstaclesConfig(follow_plane=FollowPlane.HORIZONTAL)).horizontal
+
+
+# ------------------------------------------------------------------------------ 3-D walks that finish
+def test_3d_walk_pushed_out_of_its_plane_still_finds_v_beyond_the_sphere():
+    # Head-on the following plane is horizontal; a steady upward push holds the walk ~8 m above it, so
+    # it never passes within rejoin_tolerance_m (5 m) of the line: it must find V where it crosses it.
+    obs = Obstacles((Sphere(CENTRE, 300.0),))
+    track, events, idx = _walk(obs, LINE, _params(), drift=[0.0, 0.0, 0.3])
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    v = events[1][1]
+    assert v[0] > CENTRE[0] + 300.0 and np.linalg.norm(v[1:]) < 1e-6  # V on the line, past the sphere
+    assert idx == 1
+    assert obs.nearest(track).distance_m.min() > 240.0
+    assert np.linalg.norm(track[-1] - LINE[-1]) <= STEP_M + 1e-6
+
+
+def test_3d_return_to_u_does_not_skip_a_waypoint_far_outside_the_obstacle():
+    # Pushed ~31 m out of its plane (1.2 m a step against a correction of 10 m x offset / 260 m), beyond
+    # the first crossing tolerance, the walk comes back to U once;
+    # P_{i+1}, 3 km past the sphere, is reachable: no skip, a second round with a wider tolerance ends it.
+    obs = Obstacles((Sphere(CENTRE, 300.0),))
+    waypoints = np.array([[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0], [9000.0, 3000.0, 0.0]])
+    _, events, _ = _walk(obs, waypoints, _params(), drift=[0.0, 0.0, 1.2], max_steps=4000)
+    kinds = [e for e, _, _ in events]
+    assert BoundaryEvent.SKIP not in kinds
+    assert kinds == [BoundaryEvent.HIT, BoundaryEvent.LOOP, BoundaryEvent.RESUME]
+    assert events[-1][2] == 1  # resumed toward P_{i+1}, not P_{i+2}
+    assert events[-1][1][0] > CENTRE[0] + 300.0
+
+
+def test_horizontal_walk_in_3d_keeps_u_altitude_and_meets_a_climbing_segment():
+    # The segment climbs 600 m over 6 km; a walk held at P_i's altitude (z = 0) would never meet it again.
+    line = np.array([[0.0, 0.0, 0.0], [6000.0, 0.0, 600.0]])
+    obs = Obstacles((Sphere(np.array([3000.0, 0.0, 300.0]), 300.0),))
+    track, events, _ = _walk(obs, line, _params(follow_plane=FollowPlane.HORIZONTAL))
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    u, v = events[0][1], events[1][1]
+    walking = slice(int(np.argmin(np.linalg.norm(track - u, axis=1))),
+                    int(np.argmin(np.linalg.norm(track - v, axis=1))))
+    np.testing.assert_allclose(track[walking, 2], u[2], atol=1.0)  # round, at U's altitude
+    assert v[0] > 3300.0 and np.linalg.norm(np.cross(v - line[0], line[1] - line[0])) < 1e-6
+    assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_3d_skip_turns_the_following_plane_to_contain_the_new_line():
+    # P_{i+1} inside a sphere on a bent 3-D polyline: after the loop the walk leaves on P_i P_{i+2}.
+    centre = np.array([2000.0, 0.0, 200.0])
+    obs = Obstacles((Sphere(centre, 300.0),))
+    waypoints = np.array([[0.0, 0.0, 0.0], centre, [4000.0, 1000.0, 0.0]])
+    track, events, idx = _walk(obs, waypoints, _params(rejoin=RejoinRule.SEGMENT), max_steps=5000)
+    kinds = [e for e, _, _ in events]
+    assert kinds == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
+    v = events[-1][1]
+    line = waypoints[2] - waypoints[0]
+    assert np.linalg.norm(np.cross(v - waypoints[0], line)) / np.linalg.norm(line) < 1e-6  # on P_i P_{i+2}
+    assert idx == 2
+    assert obs.nearest(track).distance_m.min() > 240.0

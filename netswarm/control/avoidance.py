@@ -194,8 +194,10 @@ class Following:
     the hit) to waypoint ``target``; ``hit_progress_m`` is U's position along it. ``loop_point`` is U
     moved along the normal onto the offset surface the walk keeps to — the point a full loop passes
     again even when U was detected closer than the standoff; ``left_hit`` is set once the robot is
-    ``loop_radius`` away from it (so that coming back can be told from not having left). ``loops``
-    counts 3-D returns to U with P_{i+1} reachable (each widens the crossing tolerance).
+    ``loop_radius`` away from it (so that coming back can be told from not having left);
+    ``loop_tangent`` is the walk's direction there (in 3-D, coming back is crossing the plane through
+    ``loop_point`` across it). ``loops`` counts returns to U (in 3-D each widens the crossing
+    tolerance).
     """
 
     obstacle: int
@@ -210,6 +212,7 @@ class Following:
     previous: FloatArray
     heading: FloatArray
     plane_origin: FloatArray
+    loop_tangent: FloatArray
     loops: int = 0
     mode: ClassVar[FollowMode] = FollowMode.FOLLOWING
 
@@ -334,9 +337,10 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         # altitude, where a climbing or descending segment may never be met.
         origin = pos.copy() if params.horizontal and not params.planar else anchor.copy()
         st = Following(int(k), hand, pos.copy(), loop_point, anchor.copy(), m, next_index,
-                       _progress_on(anchor, goal, pos), False, pos.copy(), s, origin)
+                       _progress_on(anchor, goal, pos), False, pos.copy(), s, origin, s)
         heading = _follow_direction(st, pos, d_k, n_k, params.standoff)
-        return BoundaryStep(replace(st, heading=heading), heading, next_index, BoundaryEvent.HIT,
+        return BoundaryStep(replace(st, heading=heading, loop_tangent=heading), heading, next_index,
+                            BoundaryEvent.HIT,
                             pos.copy())
     return BoundaryStep(FREE, None, next_index)
 
@@ -420,6 +424,26 @@ def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatA
     return idx, v
 
 
+def _back_at_u(st: Following, pos: FloatArray, params: BoundaryParams) -> bool:
+    """This round's move passed U again (pushed out to the standoff: ``loop_point``).
+
+    Within ``loop_radius`` of it; or, in 3-D, across the plane through it perpendicular to the walk's
+    direction there, forwards and within the standoff of it — passing near a point is, like meeting a
+    line, a codimension-2 event in 3-D, and a walk held some metres out of its plane would go round for
+    ever without either."""
+    back = st.loop_point
+    if float(_segments_closest(st.previous, pos, back[None], back[None])[0][0]) <= params.loop_radius:
+        return True
+    if params.planar:
+        return False
+    t0 = st.loop_tangent
+    before, after = float((st.previous - back) @ t0), float((pos - back) @ t0)
+    if not before < 0.0 <= after:
+        return False
+    q = st.previous + (before / (before - after)) * (pos - st.previous)
+    return float(np.linalg.norm(q - back)) <= params.standoff
+
+
 def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatArray, next_index: int,
                   obstacles: Obstacles, params: BoundaryParams) -> BoundaryStep:
     """One control round of Algorithm 4.1 for one robot (the leader or a temporary leader).
@@ -445,7 +469,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
     u, back = state.hit_point, state.loop_point
     if not left:
         left = float(np.linalg.norm(pos - back)) > params.loop_radius
-    elif float(_segments_closest(state.previous, pos, back[None], back[None])[0][0]) <= params.loop_radius:
+    elif _back_at_u(state, pos, params):
         # Back at U: in 2-D the walk has gone round the whole obstacle without meeting the segment, so
         # the waypoint is inside it: take the next one, from the same P_i. In 3-D the walk covers one
         # closed curve, not the obstacle: coming back proves nothing about a waypoint at least the
@@ -459,6 +483,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
             event = BoundaryEvent.LOOP
         elif target < wp.shape[0] - 1:
             target += 1
+            loops += 1  # (3-D) whatever kept the walk from V on this round may keep it from the next line
             progress = _progress_on(state.anchor, wp[target], u)
             event = BoundaryEvent.SKIP
         else:

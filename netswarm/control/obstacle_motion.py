@@ -157,7 +157,8 @@ class ObstacleMotion:
                 cap = m.guidance_cap_m if m.guidance_cap_m is not None else 100.0
                 f_g[i] = cap * step.direction
                 bg, bt = weights_from_ratio(controller.beta_ratio[i : i + 1])
-                f_rs[i] = resultant_force(f_g[i : i + 1], out.f_topology[i : i + 1], bg, bt)[0]
+                f_t = self._walker_topology(i, out.f_topology[i])
+                f_rs[i] = resultant_force(f_g[i : i + 1], f_t[None], bg, bt)[0]
         support = apply_support_force(f_rs, believed, self.obstacles, self.detection_range_m)
         if self.cfg.obstacles.walker_topology is WalkerTopology.BOUNDED:
             held = self._held_walkers(support.force, f_g, controller, walking, active)
@@ -167,7 +168,8 @@ class ObstacleMotion:
                     # it; their repulsion can balance its guidance exactly. Drop the push against the
                     # walk for this round: the walker moves on, its followers make way.
                     heading = f_g[i] / float(np.linalg.norm(f_g[i]))
-                    f_t = out.f_topology[i] - min(float(out.f_topology[i] @ heading), 0.0) * heading
+                    f_t = self._walker_topology(i, out.f_topology[i])
+                    f_t = f_t - min(float(f_t @ heading), 0.0) * heading
                     bg, bt = weights_from_ratio(controller.beta_ratio[i : i + 1])
                     f_rs[i] = resultant_force(f_g[i : i + 1], f_t[None], bg, bt)[0]
                 support = apply_support_force(f_rs, believed, self.obstacles, self.detection_range_m)
@@ -176,6 +178,18 @@ class ObstacleMotion:
             vel[:, 2] = 0.0
         vel[controller.arrived | ~active] = 0.0
         return ControlOutput(vel, f_g, out.f_topology, support.force, out.newly_arrived), events
+
+    def _walker_topology(self, robot: int, f_t: FloatArray) -> FloatArray:
+        """The walker's topology force as eq. (5) combines it with the walk: in 3-D without the part
+        across the following plane. That part only pushes the walker out of its plane, where the walk's
+        proportional correction balances it some metres off (13-33 m measured in issue #13's runs) and
+        the walk misses V and U, which lie in the plane. A 2-D force has none (the plane is horizontal)."""
+        st = self.walk.get(robot, FREE)
+        if self.cfg.swarm.dimensions == 2 or not isinstance(st, Following) or \
+                self.cfg.obstacles.walker_topology is WalkerTopology.FULL:
+            return f_t
+        up = st.plane_normal
+        return f_t - float(f_t @ up) * up
 
     def _held_walkers(self, force: FloatArray, f_g: FloatArray, controller: LeaderlessController,
                       walking: set[int], active: BoolArray) -> list[int]:
