@@ -4,6 +4,7 @@ boundary walk (Fig. 3(b), Algorithm 4.1), the latter driven by a simple kinemati
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -296,17 +297,31 @@ def test_3d_walk_pushed_out_of_its_plane_still_finds_v_beyond_the_sphere():
 
 
 def test_3d_return_to_u_does_not_skip_a_waypoint_far_outside_the_obstacle():
-    # Pushed ~31 m out of its plane (1.2 m a step against a correction of 10 m x offset / 260 m), beyond
-    # the first crossing tolerance, the walk comes back to U once;
-    # P_{i+1}, 3 km past the sphere, is reachable: no skip, a second round with a wider tolerance ends it.
+    # Coming back to U proves P_{i+1} inside only in 2-D. In 3-D, with P_{i+1} 2.7 km past the sphere,
+    # a walk that comes back to U (V missed) keeps P_{i+1}: no skip to P_{i+2} (issue #13 skipped
+    # waypoints 1.8 km from the sphere).
     obs = Obstacles((Sphere(CENTRE, 300.0),))
     waypoints = np.array([[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0], [9000.0, 3000.0, 0.0]])
-    _, events, _ = _walk(obs, waypoints, _params(), drift=[0.0, 0.0, 1.2], max_steps=4000)
-    kinds = [e for e, _, _ in events]
-    assert BoundaryEvent.SKIP not in kinds
-    assert kinds == [BoundaryEvent.HIT, BoundaryEvent.LOOP, BoundaryEvent.RESUME]
-    assert events[-1][2] == 1  # resumed toward P_{i+1}, not P_{i+2}
-    assert events[-1][1][0] > CENTRE[0] + 300.0
+    u = np.array([1440.0, 0.0, 0.0])
+    hit = boundary_step(FREE, u, waypoints, 1, obs, _params())
+    assert hit.event is BoundaryEvent.HIT and hit.direction is not None
+    # Round the sphere and back: the last move passes through U again, going the same way.
+    state = replace(hit.state, left_hit=True, previous=u - 5.0 * hit.direction)
+    back = boundary_step(state, u + 5.0 * hit.direction, waypoints, 1, obs, _params())
+    assert back.event is BoundaryEvent.LOOP
+    assert back.next_index == 1 and isinstance(back.state, Following) and back.state.target == 1
+
+
+def test_2d_return_to_u_still_skips_the_waypoint():
+    # The literal rule, in the plane: P_{i+1} must be inside (here it is the centre of the circle).
+    waypoints = np.array([[0.0, 0.0, 0.0], CENTRE, [5000.0, 0.0, 0.0]])
+    params = BoundaryParams.from_config(ObstaclesConfig(rejoin=RejoinRule.SEGMENT), dimensions=2)
+    u = np.array([1440.0, 0.0, 0.0])
+    hit = boundary_step(FREE, u, waypoints, 1, CIRCLE, params)
+    assert hit.direction is not None
+    state = replace(hit.state, left_hit=True, previous=u - 5.0 * hit.direction)
+    back = boundary_step(state, u + 5.0 * hit.direction, waypoints, 1, CIRCLE, params)
+    assert back.event is BoundaryEvent.SKIP and back.next_index == 2
 
 
 def test_horizontal_walk_in_3d_keeps_u_altitude_and_meets_a_climbing_segment():

@@ -135,8 +135,8 @@ class FollowMode(StrEnum):
 class BoundaryEvent(StrEnum):
     """What a round of :func:`boundary_step` did: started at U, resumed at V, skipped P_{i+1}, came
     back to U with no waypoint left to skip (the destination lies inside the obstacle), or — in 3-D —
-    came back to U although P_{i+1} is reachable (V was missed: the walk goes round once more, with a
-    wider rejoin tolerance)."""
+    came back to U although P_{i+1} is reachable (V was missed; the walk goes round again and P_{i+1}
+    is kept)."""
 
     HIT = "hit"
     RESUME = "resume"
@@ -196,8 +196,7 @@ class Following:
     again even when U was detected closer than the standoff; ``left_hit`` is set once the robot is
     ``loop_radius`` away from it (so that coming back can be told from not having left);
     ``loop_tangent`` is the walk's direction there (in 3-D, coming back is crossing the plane through
-    ``loop_point`` across it). ``loops`` counts returns to U (in 3-D each widens the crossing
-    tolerance).
+    ``loop_point`` across it).
     """
 
     obstacle: int
@@ -213,7 +212,6 @@ class Following:
     heading: FloatArray
     plane_origin: FloatArray
     loop_tangent: FloatArray
-    loops: int = 0
     mode: ClassVar[FollowMode] = FollowMode.FOLLOWING
 
 
@@ -387,13 +385,14 @@ def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatA
     and the walker — held in its plane by a proportional correction against its topology force — runs
     some metres out of the plane (13 m in issue #13's sphere case), so a move never passes within
     ``rejoin_tolerance_m`` of the line and V is never found. The curtain is met by any walk that goes
-    round in the plane; the out-of-plane offset at the crossing must be within the loop radius, doubled
-    for each 3-D return to U (capped at the standoff), so that a walk drifting further still ends. A
-    horizontal walk keeps U's altitude and may meet a climbing segment any distance above or below it.
+    round in the plane. The crossing point may lie up to the standoff (the walk's own scale) from the
+    segment — the legs after P_{i+1} (the path rule) leave the plane at an angle, and Table II steers a
+    resumed robot back to the path — and the way on must be clear from it as from V. A horizontal walk
+    keeps U's altitude and may meet a climbing segment any distance above or below it.
     """
     m = st.plane_normal
     move = pos - st.previous
-    reach = np.inf if params.horizontal else min(params.loop_radius * 2.0**st.loops, params.standoff)
+    reach = np.inf if params.horizontal else params.standoff
     found: list[tuple[float, int, FloatArray]] = []
     for c in range(starts.shape[0]):
         seg = ends[c] - starts[c]
@@ -465,7 +464,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         return BoundaryStep(FREE, None, rejoin[0], BoundaryEvent.RESUME, rejoin[1])
 
     event: BoundaryEvent | None = None
-    target, progress, left, loops = state.target, state.hit_progress_m, state.left_hit, state.loops
+    target, progress, left = state.target, state.hit_progress_m, state.left_hit
     u, back = state.hit_point, state.loop_point
     if not left:
         left = float(np.linalg.norm(pos - back)) > params.loop_radius
@@ -474,27 +473,26 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         # the waypoint is inside it: take the next one, from the same P_i. In 3-D the walk covers one
         # closed curve, not the obstacle: coming back proves nothing about a waypoint at least the
         # standoff from the obstacle (issue #13: waypoints 1.8 km away were skipped). It only means V was
-        # missed; walk round again, with a wider crossing tolerance.
+        # missed; walk round again.
         left = False
         shape = obstacles.shapes[state.obstacle]
         if not params.planar and not _blocked(shape, wp[target], wp[target], params.standoff,
                                               target == wp.shape[0] - 1):
-            loops += 1
             event = BoundaryEvent.LOOP
         elif target < wp.shape[0] - 1:
             target += 1
-            loops += 1  # (3-D) whatever kept the walk from V on this round may keep it from the next line
             progress = _progress_on(state.anchor, wp[target], u)
             event = BoundaryEvent.SKIP
         else:
             event = BoundaryEvent.UNREACHABLE
     dist, normal = obstacles.shapes[state.obstacle].query(pos)
     plane = state.plane_normal
-    if event is BoundaryEvent.SKIP and not params.horizontal:
-        # 3-D: the line to rejoin is now P_i P_{i+2}; turn the following plane to contain it, as at a hit.
+    if event is BoundaryEvent.SKIP and not params.horizontal and params.rejoin is RejoinRule.SEGMENT:
+        # 3-D, V on P_i P_{i+2} only: turn the following plane to contain that line, as at a hit. (With
+        # the path rule the later legs were candidates all along; the plane stays.)
         plane = _plane_normal(_unit(wp[target] - state.anchor), normal[0])
     state = replace(state, plane_normal=plane)
     heading = _follow_direction(state, pos, float(dist[0]), normal[0], params.standoff)
     st = replace(state, target=target, hit_progress_m=progress, left_hit=left, previous=pos.copy(),
-                 heading=heading, loops=loops)
+                 heading=heading)
     return BoundaryStep(st, heading, target, event, None if event is None else pos.copy())
