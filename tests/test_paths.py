@@ -200,3 +200,14 @@ def test_progress_on_a_closed_circle_follows_the_hint() -> None:
     at_s = np.repeat(path.source[None, :] + [1.0, 0.0, 0.0], 2, axis=0)
     got = progress_m(path, at_s, hint_m=np.array([100.0, 9_500.0]))
     assert got[0] < 5.0 and got[1] > path.length_m - 5.0
+
+
+def test_progress_near_t_is_found_when_the_distance_travelled_far_exceeds_the_path() -> None:
+    # Issue #13: 4 km travelled (round an obstacle) on a 2.6 km polyline; the hint ruled out every
+    # segment and the robot 79 m from T was put at 1354 m, so no robot counted as arrived.
+    path = build_path(PathConfig(kind=PathKind.POLYLINE, waypoints=((0.0, 0.0, 0.0), (-292.3, 1321.9, 0.0),
+                                                                     (-1556.5, 1534.4, 0.0))))
+    near_t = np.array([[-1515.1, 1602.0, 0.0]])
+    got = progress_m(path, near_t, hint_m=np.array([4_000.0]))
+    assert got[0] == pytest.approx(progress_m(path, near_t)[0])
+    assert got[0] > path.length_m - 100.0

@@ -71,6 +71,10 @@ def progress_m(path: Path, points: FloatArray, hint_m: FloatArray | None = None)
         # Segments wholly more than half the path away from the hint are not candidates.
         far = (start[None, :] > hint_m[:, None] + total / 2) | \
               (start[None, :] + seg_len[None, :] < hint_m[:, None] - total / 2)
+        # A hint more than half the path beyond its end (a distance travelled with long detours round
+        # obstacles: issue #13, 4 km travelled on a 2.6 km path) rules out every segment; such a point
+        # is searched on the whole path, not put on the first segment.
+        far &= ~far.all(axis=1, keepdims=True)
         d2 = np.where(far, np.inf, d2)
     best = np.argmin(d2, axis=1)
     along = s[np.arange(points.shape[0]), best]
