@@ -196,7 +196,8 @@ class Following:
     again even when U was detected closer than the standoff; ``left_hit`` is set once the robot is
     ``loop_radius`` away from it (so that coming back can be told from not having left);
     ``loop_tangent`` is the walk's direction there (in 3-D, coming back is crossing the plane through
-    ``loop_point`` across it).
+    ``loop_point`` across it). ``first_target`` and ``first_progress_m`` are ``target`` and
+    ``hit_progress_m`` at the hit (in 3-D the path rule keeps looking for V on the legs from there).
     """
 
     obstacle: int
@@ -212,6 +213,8 @@ class Following:
     heading: FloatArray
     plane_origin: FloatArray
     loop_tangent: FloatArray
+    first_target: int
+    first_progress_m: float
     mode: ClassVar[FollowMode] = FollowMode.FOLLOWING
 
 
@@ -335,7 +338,8 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         # altitude, where a climbing or descending segment may never be met.
         origin = pos.copy() if params.horizontal and not params.planar else anchor.copy()
         st = Following(int(k), hand, pos.copy(), loop_point, anchor.copy(), m, next_index,
-                       _progress_on(anchor, goal, pos), False, pos.copy(), s, origin, s)
+                       _progress_on(anchor, goal, pos), False, pos.copy(), s, origin, s, next_index,
+                       _progress_on(anchor, goal, pos))
         heading = _follow_direction(st, pos, d_k, n_k, params.standoff)
         return BoundaryStep(replace(st, heading=heading, loop_tangent=heading), heading, next_index,
                             BoundaryEvent.HIT,
@@ -372,7 +376,30 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
             return ends_idx[c], v
     if params.planar:
         return None
+    if params.rejoin is RejoinRule.PATH and st.target != st.first_target:
+        # 3-D after a skip: the legs from the hit on, not P_i P_{i+2} — a line that cuts the corner of a
+        # path bending at a waypoint inside the obstacle may pass nowhere near the walk.
+        ends_idx = _path_candidates(shape, waypoints, st.first_target, params)
+        ends = waypoints[ends_idx]
+        starts = np.vstack([st.anchor[None], waypoints[ends_idx[:-1]]])
+        lengths = np.linalg.norm(ends - starts, axis=1)
+        cum = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
+        st = replace(st, hit_progress_m=st.first_progress_m)
     return _crossing_point(st, pos, shape, starts, ends, cum, lengths, np.array(ends_idx), last, params)
+
+
+def _first_reachable(shape: Shape, waypoints: FloatArray, target: int, params: BoundaryParams) -> int:
+    """The first waypoint from ``target`` on at least the standoff from the obstacle (else the last)."""
+    last = waypoints.shape[0] - 1
+    dist = shape.query(waypoints[target:])[0]
+    reachable = np.flatnonzero(dist >= params.standoff)
+    return target + (int(reachable[0]) if reachable.size else last - target)
+
+
+def _path_candidates(shape: Shape, waypoints: FloatArray, target: int, params: BoundaryParams) -> list[int]:
+    """The path rule's ends of the legs where V may lie: up to the first reachable waypoint, and one more."""
+    first = _first_reachable(shape, waypoints, target, params)
+    return list(range(target, min(first + 1, waypoints.shape[0] - 1) + 1))
 
 
 def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatArray, ends: FloatArray,
@@ -486,12 +513,19 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         else:
             event = BoundaryEvent.UNREACHABLE
     dist, normal = obstacles.shapes[state.obstacle].query(pos)
-    plane = state.plane_normal
-    if event is BoundaryEvent.SKIP and not params.horizontal and params.rejoin is RejoinRule.SEGMENT:
-        # 3-D, V on P_i P_{i+2} only: turn the following plane to contain that line, as at a hit. (With
-        # the path rule the later legs were candidates all along; the plane stays.)
-        plane = _plane_normal(_unit(wp[target] - state.anchor), normal[0])
-    state = replace(state, plane_normal=plane)
+    plane, origin = state.plane_normal, state.plane_origin
+    if event in (BoundaryEvent.SKIP, BoundaryEvent.LOOP) and not params.horizontal:
+        # 3-D: the walk went round its plane without meeting V. Turn the plane to contain the line to
+        # rejoin, as at a hit: P_i P_{i+2} under the segment rule; under the path rule the leg that
+        # leaves the obstacle (into the first reachable waypoint) — the plane of the leg into P_{i+1}
+        # may pass hundreds of metres from the next leg where the path bends inside the obstacle.
+        if params.rejoin is RejoinRule.SEGMENT:
+            start, end = state.anchor, wp[target]
+        else:
+            f = _first_reachable(obstacles.shapes[state.obstacle], wp, target, params)
+            start, end = (state.anchor if f == state.first_target else wp[f - 1]), wp[f]
+        plane, origin = _plane_normal(_unit(end - start), normal[0]), start.copy()
+    state = replace(state, plane_normal=plane, plane_origin=origin)
     heading = _follow_direction(state, pos, float(dist[0]), normal[0], params.standoff)
     st = replace(state, target=target, hit_progress_m=progress, left_hit=left, previous=pos.copy(),
                  heading=heading)
