@@ -273,7 +273,8 @@ def report_markdown(rows: Sequence[Mapping[str, Any]], *, title: str, command: s
     crashed = [r for r in rows if r["status"] != "finished"]
     out.append(f"{len(rows)} runs: {len(layouts)} layouts x {len(STRATEGIES)} strategies. Success = every "
                "robot arrived, none ever inside the obstacle (true positions), no member lost. Travel "
-               "time: the last arrival, s; E_oa: the walker reading (eqs. 10-11, cylinders only). "
+               "time: travel_time_s, the mean arrival time, s; E_oa: the walker reading (eqs. 10-11, "
+               "cylinders only). "
                "Distributions: min / p5 / median / p95 / max.")
     out += ["", "| strategy | runs | success | 2-D | 3-D | sphere | cylinder | box | travel time (s) | "
             "E_oa (cylinders) | clearance min (m) | wall (s/run) |",
