@@ -351,3 +351,20 @@ def test_3d_skip_turns_the_following_plane_to_contain_the_new_line():
     assert np.linalg.norm(np.cross(v - waypoints[0], line)) / np.linalg.norm(line) < 1e-6  # on P_i P_{i+2}
     assert idx == 2
     assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_3d_walk_round_a_bend_inside_the_obstacle_leaves_on_the_next_leg():
+    # Campaign layout 30: the path bends at P_1, 17 m above a yawed box, and the next leg descends; the
+    # plane of the leg into P_1 passes hundreds of metres from that leg. After the skip the walk must
+    # turn to the leg that leaves the box, and find V on it (it used to loop for ever).
+    box = Obstacles((Box(np.array([1551.0, -468.6, -9.5]), 0.5 * np.array([709.9, 267.0, 425.4]),
+                         math.radians(53.2)),))
+    waypoints = np.array([[0.0, 0.0, 0.0], [1338.4, -518.2, 183.4], [2665.7, 75.6, 4.4]])
+    track, events, idx = _walk(box, waypoints, _params())
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
+    v = events[-1][1]
+    leg = waypoints[2] - waypoints[1]
+    assert np.linalg.norm(np.cross(v - waypoints[1], leg)) / np.linalg.norm(leg) < 1e-6  # on P_1 P_2
+    assert idx == 2
+    assert box.nearest(track).distance_m.min() > 240.0
+    assert np.linalg.norm(track[-1] - waypoints[-1]) <= STEP_M

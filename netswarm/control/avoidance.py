@@ -17,8 +17,17 @@ is clear; there it resumes Table II. If it comes back to U instead, P_{i+1} lies
 it takes P_{i+2} as its next point, still from P_i. The walk runs in the *following plane* through P_i
 spanned by the segment's direction and the surface normal at U — it contains the segment, so V is where
 the walk crosses it; it is the horizontal plane in 2-D, head-on and at any vertical wall, and a great
-circle on a sphere — or, with ``horizontal``, always in the horizontal plane. :class:`Following` is the
-per-robot state, :func:`boundary_step` one control round of it (docs/paper-notes.md, "Obstacles").
+circle on a sphere — or, with ``horizontal``, always in the horizontal plane (through U).
+
+**3-D (issue #13).** Bug-2's guarantees are planar: a walk round an obstacle in the plane must cross
+the segment beyond it, and coming back to U proves P_{i+1} inside. In 3-D the walk is one closed curve,
+pushed some metres off its plane, and meeting a line or a point is a codimension-2 event. So in 3-D V is
+also where the walk crosses the segment's "curtain" (the plane through it spanned by the following
+plane's up) within the standoff of it; coming back to U is also crossing the plane through U across the
+walk; a return to U skips P_{i+1} only if it really is inside or within the standoff (else: ``loop``);
+and a skip or loop turns the plane to the leg that leaves the obstacle. 2-D walks are as before.
+:class:`Following` is the per-robot state, :func:`boundary_step` one control round of it
+(docs/paper-notes.md, "Obstacles").
 """
 
 from __future__ import annotations
