@@ -4,6 +4,7 @@ boundary walk (Fig. 3(b), Algorithm 4.1), the latter driven by a simple kinemati
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -108,8 +109,11 @@ def _params(**overrides: object) -> BoundaryParams:
     return BoundaryParams.from_config(ObstaclesConfig(**overrides))
 
 
-def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
-    """Kinematic loop: the boundary direction while following, else straight at the next waypoint."""
+def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000, drift=None):
+    """Kinematic loop: the boundary direction while following, else straight at the next waypoint.
+
+    ``drift`` (m per step) is added to every move while following: the push of a walker's topology force
+    out of its following plane, which the walk's proportional correction balances some metres out."""
     pos = np.array(waypoints[0] if start is None else start, dtype=float)
     state, idx = FREE, 1
     events, track = [], [pos.copy()]
@@ -128,6 +132,8 @@ def _walk(obstacles, waypoints, params, *, start=None, max_steps=3000):
                 continue
             direction = to_goal / np.linalg.norm(to_goal)
         pos = pos + STEP_M * direction
+        if drift is not None and isinstance(state, Following):
+            pos = pos + np.asarray(drift, dtype=float)
         track.append(pos.copy())
     return np.array(track), events, idx
 
@@ -274,3 +280,91 @@ def test_boundary_params_follow_the_obstacles_config():
     assert not p.horizontal
     assert BoundaryParams.from_config(cfg, dimensions=2).horizontal
     assert BoundaryParams.from_config(ObstaclesConfig(follow_plane=FollowPlane.HORIZONTAL)).horizontal
+
+
+# ------------------------------------------------------------------------------ 3-D walks that finish
+def test_3d_walk_pushed_out_of_its_plane_still_finds_v_beyond_the_sphere():
+    # Head-on the following plane is horizontal; a steady upward push holds the walk ~8 m above it, so
+    # it never passes within rejoin_tolerance_m (5 m) of the line: it must find V where it crosses it.
+    obs = Obstacles((Sphere(CENTRE, 300.0),))
+    track, events, idx = _walk(obs, LINE, _params(), drift=[0.0, 0.0, 0.3])
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    v = events[1][1]
+    assert v[0] > CENTRE[0] + 300.0 and np.linalg.norm(v[1:]) < 1e-6  # V on the line, past the sphere
+    assert idx == 1
+    assert obs.nearest(track).distance_m.min() > 240.0
+    assert np.linalg.norm(track[-1] - LINE[-1]) <= STEP_M + 1e-6
+
+
+def test_3d_return_to_u_does_not_skip_a_waypoint_far_outside_the_obstacle():
+    # Coming back to U proves P_{i+1} inside only in 2-D. In 3-D, with P_{i+1} 2.7 km past the sphere,
+    # a walk that comes back to U (V missed) keeps P_{i+1}: no skip to P_{i+2} (issue #13 skipped
+    # waypoints 1.8 km from the sphere).
+    obs = Obstacles((Sphere(CENTRE, 300.0),))
+    waypoints = np.array([[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0], [9000.0, 3000.0, 0.0]])
+    u = np.array([1440.0, 0.0, 0.0])
+    hit = boundary_step(FREE, u, waypoints, 1, obs, _params())
+    assert hit.event is BoundaryEvent.HIT and hit.direction is not None
+    # Round the sphere and back: the last move passes through U again, going the same way.
+    state = replace(hit.state, left_hit=True, previous=u - 5.0 * hit.direction)
+    back = boundary_step(state, u + 5.0 * hit.direction, waypoints, 1, obs, _params())
+    assert back.event is BoundaryEvent.LOOP
+    assert back.next_index == 1 and isinstance(back.state, Following) and back.state.target == 1
+
+
+def test_2d_return_to_u_still_skips_the_waypoint():
+    # The literal rule, in the plane: P_{i+1} must be inside (here it is the centre of the circle).
+    waypoints = np.array([[0.0, 0.0, 0.0], CENTRE, [5000.0, 0.0, 0.0]])
+    params = BoundaryParams.from_config(ObstaclesConfig(rejoin=RejoinRule.SEGMENT), dimensions=2)
+    u = np.array([1440.0, 0.0, 0.0])
+    hit = boundary_step(FREE, u, waypoints, 1, CIRCLE, params)
+    assert hit.direction is not None
+    state = replace(hit.state, left_hit=True, previous=u - 5.0 * hit.direction)
+    back = boundary_step(state, u + 5.0 * hit.direction, waypoints, 1, CIRCLE, params)
+    assert back.event is BoundaryEvent.SKIP and back.next_index == 2
+
+
+def test_horizontal_walk_in_3d_keeps_u_altitude_and_meets_a_climbing_segment():
+    # The segment climbs 600 m over 6 km; a walk held at P_i's altitude (z = 0) would never meet it again.
+    line = np.array([[0.0, 0.0, 0.0], [6000.0, 0.0, 600.0]])
+    obs = Obstacles((Sphere(np.array([3000.0, 0.0, 300.0]), 300.0),))
+    track, events, _ = _walk(obs, line, _params(follow_plane=FollowPlane.HORIZONTAL))
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.RESUME]
+    u, v = events[0][1], events[1][1]
+    walking = slice(int(np.argmin(np.linalg.norm(track - u, axis=1))),
+                    int(np.argmin(np.linalg.norm(track - v, axis=1))))
+    np.testing.assert_allclose(track[walking, 2], u[2], atol=1.0)  # round, at U's altitude
+    assert v[0] > 3300.0 and np.linalg.norm(np.cross(v - line[0], line[1] - line[0])) < 1e-6
+    assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_3d_skip_turns_the_following_plane_to_contain_the_new_line():
+    # P_{i+1} inside a sphere on a bent 3-D polyline: after the loop the walk leaves on P_i P_{i+2}.
+    centre = np.array([2000.0, 0.0, 200.0])
+    obs = Obstacles((Sphere(centre, 300.0),))
+    waypoints = np.array([[0.0, 0.0, 0.0], centre, [4000.0, 1000.0, 0.0]])
+    track, events, idx = _walk(obs, waypoints, _params(rejoin=RejoinRule.SEGMENT), max_steps=5000)
+    kinds = [e for e, _, _ in events]
+    assert kinds == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
+    v = events[-1][1]
+    line = waypoints[2] - waypoints[0]
+    assert np.linalg.norm(np.cross(v - waypoints[0], line)) / np.linalg.norm(line) < 1e-6  # on P_i P_{i+2}
+    assert idx == 2
+    assert obs.nearest(track).distance_m.min() > 240.0
+
+
+def test_3d_walk_round_a_bend_inside_the_obstacle_leaves_on_the_next_leg():
+    # Campaign layout 30: the path bends at P_1, 17 m above a yawed box, and the next leg descends; the
+    # plane of the leg into P_1 passes hundreds of metres from that leg. After the skip the walk must
+    # turn to the leg that leaves the box, and find V on it (it used to loop for ever).
+    box = Obstacles((Box(np.array([1551.0, -468.6, -9.5]), 0.5 * np.array([709.9, 267.0, 425.4]),
+                         math.radians(53.2)),))
+    waypoints = np.array([[0.0, 0.0, 0.0], [1338.4, -518.2, 183.4], [2665.7, 75.6, 4.4]])
+    track, events, idx = _walk(box, waypoints, _params())
+    assert [e for e, _, _ in events] == [BoundaryEvent.HIT, BoundaryEvent.SKIP, BoundaryEvent.RESUME]
+    v = events[-1][1]
+    leg = waypoints[2] - waypoints[1]
+    assert np.linalg.norm(np.cross(v - waypoints[1], leg)) / np.linalg.norm(leg) < 1e-6  # on P_1 P_2
+    assert idx == 2
+    assert box.nearest(track).distance_m.min() > 240.0
+    assert np.linalg.norm(track[-1] - waypoints[-1]) <= STEP_M
