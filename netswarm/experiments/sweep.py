@@ -76,15 +76,20 @@ def _digest(value: Any, length: int) -> str:
 
 
 # Scenario fields added after stores were made: (field, the value at which a run is the run made before
-# the field existed, the fields that matter only at other values). At that value they are all left out
-# of run keys and fingerprints, so the stores made before stay valid (a new field must not orphan
-# every finished run); at any other value they are part of the key, as every field is.
+# the field existed, the fields that matter only at other values; all in the field's table). At that
+# value they are all left out of run keys and fingerprints, so the stores made before stay valid (a new
+# field must not orphan every finished run); at any other value they are part of the key, as every
+# field is.
 LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("run.start", "oracle", ("run.start_delay_s", "run.start_hops")),
     ("motion.neighbour_estimate", "last_heard", ()),
     ("leader.leader_wait", "none", ("leader.wait_neighbours", "leader.wait_depth")),
     ("leader.lost_follower", "stop", ("leader.lost_heading_s",)),
     ("leader.rear_attraction", 0.0, ()),
+    # The default, not the earlier wiring ("full"): it acts only where a walk would otherwise be held
+    # still, which no run in the stores made before it does (issue #13: 5,207 walking rounds of the
+    # Fig. 10 runs never came near its threshold; nine of their runs checked bit for bit).
+    ("obstacles.walker_topology", "bounded", ()),
 )
 
 
