@@ -16,17 +16,12 @@ were ever split and started travel from a non-biconnected swarm.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from collections import defaultdict
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
-from figures import Estimate, diff_ci, mean_ci  # the sibling script's statistics (t-based CIs)
-
-from netswarm.experiments.store import results
+from figures import Estimate, diff_ci, mean_ci, table_main  # the sibling script's statistics (t-based CIs)
 
 Row = dict[str, Any]
 PATHS = ("line", "sine", "circle")
@@ -213,26 +208,12 @@ def fig13a(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
+TABLES = (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11), ("fig9", fig9),
+          ("fig10b", fig10b), ("fig13a", fig13a))
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("stores", type=Path, help="directory holding the figN .sqlite stores")
-    args = ap.parse_args(argv)
-    found = False
-    tables = (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11), ("fig9", fig9),
-              ("fig10b", fig10b), ("fig13a", fig13a))
-    for name, table in tables:
-        path = args.stores / f"{name}.sqlite"
-        if not path.is_file():
-            print(f"({name}: no store at {path})", file=sys.stderr)
-            continue
-        found = True
-        print(f"### {name} ({path})\n")
-        print(table(results(path)))
-        print()
-    if not found:
-        print(f"fidelity: error: no store in {args.stores}", file=sys.stderr)
-        return 2
-    return 0
+    return table_main(argv, __doc__ or "", "fidelity", TABLES)
 
 
 if __name__ == "__main__":

@@ -123,6 +123,30 @@ def load_store(path: Path) -> list[Row]:
         raise FiguresError(str(err)) from None
 
 
+def table_main(argv: list[str] | None, doc: str, prog: str,
+               tables: Sequence[tuple[str, Callable[[list[Row]], str]]]) -> int:
+    """The main of the table scripts (``fidelity.py``, ``robustness.py``): read a directory of stores
+    and print each ``(name, table)``'s Markdown from ``<dir>/<name>.sqlite`` under a heading, skipping
+    (with a note on stderr) the stores that are missing; exit status 2 if none was found."""
+    ap = argparse.ArgumentParser(prog=prog, description=doc.splitlines()[0])
+    ap.add_argument("stores", type=Path, help="directory holding the .sqlite stores")
+    stores = ap.parse_args(argv).stores
+    found = False
+    for name, table in tables:
+        path = stores / f"{name}.sqlite"
+        if not path.is_file():
+            print(f"({name}: no store at {path})", file=sys.stderr)
+            continue
+        found = True
+        print(f"### {name} ({path})\n")
+        print(table(load_store(path)))
+        print()
+    if not found:
+        print(f"{prog}: error: no store in {stores}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def p(row: Row, key: str, default: Any = None) -> Any:
     """A run's override for dotted ``key`` (its sweep point's parameters)."""
     return row["params"].get(key, default)

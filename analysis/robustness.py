@@ -10,17 +10,12 @@ with its t-based 95 % CI over the seeds (``figures.mean_ci``)::
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from collections import defaultdict
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
-from figures import mean_ci  # the sibling script's statistics (t-based CIs)
-
-from netswarm.experiments.store import results
+from figures import mean_ci, table_main  # the sibling script's statistics (t-based CIs)
 
 Row = dict[str, Any]
 
@@ -127,24 +122,11 @@ def leader(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
+TABLES = (("start", start), ("staleness", staleness), ("robust_leader", leader))
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("stores", type=Path, help="directory holding the .sqlite stores")
-    args = ap.parse_args(argv)
-    found = False
-    for name, table in (("start", start), ("staleness", staleness), ("robust_leader", leader)):
-        path = args.stores / f"{name}.sqlite"
-        if not path.is_file():
-            print(f"({name}: no store at {path})", file=sys.stderr)
-            continue
-        found = True
-        print(f"### {name} ({path})\n")
-        print(table(results(path)))
-        print()
-    if not found:
-        print(f"robustness: error: no store in {args.stores}", file=sys.stderr)
-        return 2
-    return 0
+    return table_main(argv, __doc__ or "", "robustness", TABLES)
 
 
 if __name__ == "__main__":
