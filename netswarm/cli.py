@@ -73,6 +73,7 @@ _TABLE_ROWS: list[tuple[str, str, str]] = [
     ("member_loss", "Member loss at end", "{}"),
     ("arrived_fraction", "Robots arrived (true)", "{:.2f}"),
     ("false_arrivals", "Stopped short (arrival only believed)", "{}"),
+    ("velocity_change_mean_mps", "Chatter: mean |dv| per control round", "{:.3f} m/s"),
     ("neighbour_deviation_mean_m", "|D - Rd| over true links (mean)", "{:.1f} m"),
     ("neighbour_deviation_max_m", "|D - Rd| over true links (worst)", "{:.1f} m"),
     ("closest_approach_m", "Closest approach", "{:.1f} m"),
@@ -82,6 +83,7 @@ _TABLE_ROWS: list[tuple[str, str, str]] = [
     ("table_missing_fraction", "In-range neighbours missing", "{:.4f}"),
     ("table_out_of_range_fraction", "Table entries out of range", "{:.4f}"),
     ("init_time_s", "Initialisation (travel clock start)", "{:.1f} s"),
+    ("start_skew_s", "Start skew (first to last robot)", "{:.1f} s"),
     ("packets_sent", "HELLOs sent", "{}"),
 ]
 
