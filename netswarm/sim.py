@@ -400,9 +400,10 @@ class _Run:
             return
         speed = np.linalg.norm(self.world.vel, axis=1)
         res = self.start.update(view, speed, self.world.alive, now)
-        for r in res.ordered.tolist():
-            self._event(now, "start_order", {"robot": r, "start_at_s": float(self.start.start_at_s[r]),
-                                             "deadline": bool(now >= self.sc.run.init_max_s)})
+        if res.ordered.shape[0]:
+            # One event a round: robots that count to the cap together each order the same start time.
+            self._event(now, "start_order", {"robots": res.ordered.tolist(),
+                                             "start_at_s": float(self.start.start_at_s[res.ordered].min())})
         if res.started.shape[0] == 0:
             return
         if not self.travelling:

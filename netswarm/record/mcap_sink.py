@@ -296,6 +296,9 @@ class McapRecorder:
         text = {"start": f"run start: {self.scenario.name}, N={self.n}, seed {self.seed}",
                 "travel_start": f"travel starts at {t_s:.1f} s (biconnected: {data.get('biconnected')})",
                 "arrived": f"robot {data.get('robot')} arrived after {data.get('travel_time_s', 0):.1f} s",
+                "start_order": f"robots {data.get('robots')} order travel to start at "
+                               f"{data.get('start_at_s', 0):.1f} s",
+                "all_started": f"every robot travels (start skew {data.get('skew_s', 0):.1f} s)",
                 "end": f"run end at {t_s:.1f} s"}.get(kind, f"{kind}: {data}")
         self._log_line(t_s, LogLevel.Info, text)
 
