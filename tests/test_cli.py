@@ -252,3 +252,12 @@ def test_metrics_table_shows_both_e_oa_and_bypass_stability_for_obstacle_runs(ca
     assert "E_oa (walker U->V)" in out and "0.987" in out
     assert "E_oa over the whole-swarm window" in out and "0.541" in out
     assert "Topology stability S_ta in bypasses" in out and "0.9924" in out
+
+
+def test_python_dash_m_netswarm_is_the_netswarm_command(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[run]\nstart = "sometime"\n')
+    proc = subprocess.run([sys.executable, "-m", "netswarm", "check", str(bad)], capture_output=True,
+                          text=True, check=False)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "netswarm: error: run.start: Input should be 'flood' or 'oracle'"
