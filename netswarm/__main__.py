@@ -1,4 +1,4 @@
-"""``python -m netswarm ...`` is ``netswarm ...``: the same command line, for environments without the script."""
+"""``python -m netswarm ...`` is ``netswarm ...``: the same command line, where the script is not on PATH."""
 
 import sys
 
