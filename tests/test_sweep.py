@@ -201,3 +201,25 @@ def test_number_of_runs_is_product_of_grid_sizes_times_seeds_and_keys_are_unique
     assert len({s.point_id for s in specs}) == len(specs) // n_seeds
     order = submission_order(specs)
     assert sorted(order, key=lambda s: s.key) == sorted(specs, key=lambda s: s.key)
+
+
+def test_a_field_added_later_at_its_old_value_leaves_run_keys_as_they_were():
+    from netswarm.experiments.sweep import key_identity
+
+    data = {"name": "x", "run": {"max_time_s": 100.0, "start": "oracle", "start_delay_s": 5.0,
+                                 "start_hops": None}}
+    assert key_identity(data) == {"name": "x", "run": {"max_time_s": 100.0}}
+    flood = {"name": "x", "run": {"max_time_s": 100.0, "start": "flood", "start_delay_s": 5.0}}
+    assert key_identity(flood) == flood  # at any other value every field is part of the key
+
+
+def test_the_start_rule_is_part_of_a_runs_identity_only_when_it_is_not_the_oracle():
+    from netswarm.experiments.sweep import run_fingerprint
+
+    base = parse_scenario({"name": "a"}).model_dump(mode="json")
+    oracle = {**base, "run": {**base["run"], "start": "oracle"}}
+    flood = {**base, "run": {**base["run"], "start": "flood"}}
+    older = {**base, "run": {k: v for k, v in base["run"].items()
+                             if k not in ("start", "start_delay_s", "start_hops")}}
+    assert run_fingerprint(oracle) == run_fingerprint(older)
+    assert run_fingerprint(flood) != run_fingerprint(oracle)
