@@ -16,12 +16,11 @@ from collections.abc import Callable
 from typing import Any
 
 from figures import mean_ci, table_main  # the sibling script's statistics (t-based CIs)
+from figures import p as _p  # a row's scenario parameter
+
+from netswarm.config import GilbertElliottLoss
 
 Row = dict[str, Any]
-
-
-def _p(r: Row, key: str, default: Any = None) -> Any:
-    return r["params"].get(key, default)
 
 
 def _loss(r: Row) -> str:
@@ -36,8 +35,7 @@ def _loss(r: Row) -> str:
         if m["kind"] == "bernoulli":
             parts.append(f"Bernoulli {m['p']:.0%}")
         elif m["kind"] == "gilbert_elliott":
-            pbad = m["p_good_to_bad"] / (m["p_good_to_bad"] + m["p_bad_to_good"])
-            parts.append(f"bursty {pbad * m.get('loss_bad', 1.0):.0%}")
+            parts.append(f"bursty {GilbertElliottLoss.model_validate(m).stationary_loss:.0%}")
         else:
             parts.append(json.dumps(m))
     return "1 Hz, " + " + ".join(parts)

@@ -408,7 +408,7 @@ class _Run:
             return
         if not self.travelling:
             settled = bool((speed[self.world.alive] <= SETTLED_FRACTION * self.sc.motion.v_max_mps).all())
-            self._begin_travel(now, settled)
+            self._begin_travel(now, settled, is_biconnected(self.world.pos, self.sc.radio.range_m))
         self.started[res.started] = True
         if bool((self.started | ~self.world.alive).all()):
             self.started[:] = True
@@ -425,15 +425,15 @@ class _Run:
         settled = bool((speed <= SETTLED_FRACTION * sc.motion.v_max_mps).all())
         if not settled and now < sc.run.init_max_s:
             return  # biconnectivity cannot end the phase yet: skip the graph check
-        if (settled and is_biconnected(self.world.pos, sc.radio.range_m)) or now >= sc.run.init_max_s:
-            self._begin_travel(now, settled)
+        bic = is_biconnected(self.world.pos, sc.radio.range_m)
+        if (bic and settled) or now >= sc.run.init_max_s:
+            self._begin_travel(now, settled, bic)
             self.started[:] = True
             self.all_started_s = now
 
-    def _begin_travel(self, now: float, settled: bool) -> None:
-        """The travel clock starts: the first robot leaves initialisation. Biconnectivity is judged on
-        the true graph here, for the metrics; no robot acts on it."""
-        bic = is_biconnected(self.world.pos, self.sc.radio.range_m)
+    def _begin_travel(self, now: float, settled: bool, bic: bool) -> None:
+        """The travel clock starts: the first robot leaves initialisation. ``bic``: the true graph is
+        biconnected now (for the metrics; no robot acts on it)."""
         self.travelling = True
         self.travel_start_s = now
         self.travel_started.succeed(now)

@@ -137,8 +137,6 @@ class FollowerController(RoleController):
         # how long each has been lost.
         self.heading = np.zeros((self.n, 3))
         self.lost_s = np.zeros(self.n)
-        self.lost = np.zeros(self.n, dtype=bool)
-        self._degree = np.zeros(self.n, dtype=np.int64)
         self.is_leader[leader] = True
         self.is_follower[:] = True
         self.is_follower[leader] = False
@@ -147,14 +145,14 @@ class FollowerController(RoleController):
         self.knows_path[leader] = True
 
     def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
-        self._degree = np.bincount(view.owner, minlength=self.n)
         if self.leader_wait == "none":
             return
         # The leader moves on only as fast as its own table says its followers are with it. One
         # neighbour is a chain's end, not a swarm: full guidance from wait_neighbours on, none with one
         # or none, linear between.
         k = self.cfg.leader.wait_neighbours
-        share = min(1.0, max(0.0, (self._degree[self.leader] - 1) / (k - 1)))
+        degree = int(np.count_nonzero(view.owner == self.leader))
+        share = min(1.0, max(0.0, (degree - 1) / (k - 1)))
         if self.leader_wait == "depth":
             depth = int(self.tail[self.leader])
             if self.wait_depth is None and depth > 0:
@@ -187,7 +185,6 @@ class FollowerController(RoleController):
             self.heading[rows] = toward[ok] / norm[ok][:, None]
         period = self.cfg.motion.control_period_s
         self.lost_s = np.where(lost, self.lost_s + period, 0.0)
-        self.lost = lost
         idx = np.flatnonzero(lost & (np.abs(self.heading).sum(axis=1) > 0.0))
         if idx.shape[0] == 0:
             return

@@ -47,6 +47,7 @@ import numpy as np
 from pydantic import TypeAdapter
 
 from netswarm.config import ScenarioError, parse_scenario
+from netswarm.experiments.runner import result_record
 from netswarm.experiments.store import Store, results
 from netswarm.experiments.sweep import RunSpec, run_fingerprint
 from netswarm.geometry.obstacles import shape_from_config
@@ -225,14 +226,11 @@ def run_one(scenario: Mapping[str, Any], seed: int) -> dict[str, Any]:
     from netswarm.sim import run
 
     result = run(parse_scenario(dict(scenario)), seed)
-    record: dict[str, Any] = result.metrics.as_dict()
     counts: dict[str, int] = {}
     for _, kind, _ in result.events:
         if kind.startswith("walk_") or kind in ("claim", "election_timeout"):
             counts[kind] = counts.get(kind, 0) + 1
-    record.update(wall_time_s=result.wall_time_s, events=result.events_processed, version=result.version,
-                  walk_events=counts)
-    return record
+    return {**result_record(result), "walk_events": counts}
 
 
 def _spec(campaign_seed: int, index: int, strategy: str, lay: Mapping[str, Any],

@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     from distributed import Client
 
     from netswarm.experiments.store import Store
+    from netswarm.sim import RunResult
 
 __all__ = [
     "LOCAL_SCHEDULER",
@@ -40,6 +41,7 @@ __all__ = [
     "SweepReport",
     "connect",
     "execute",
+    "result_record",
     "run_one",
     "runs_per_minute",
     "submission_order",
@@ -68,7 +70,11 @@ def run_one(spec: RunSpec | Mapping[str, Any], seed: int | None = None) -> dict[
         data = spec
     if seed is None:
         raise TypeError("run_one: a seed is required with a scenario dict")
-    result = run(parse_scenario(dict(data)), seed)
+    return result_record(run(parse_scenario(dict(data)), seed))
+
+
+def result_record(result: RunResult) -> dict[str, Any]:
+    """A finished run as the store keeps it: every metric plus ``wall_time_s``, ``events``, ``version``."""
     record = result.metrics.as_dict()
     record.update(wall_time_s=result.wall_time_s, events=result.events_processed, version=result.version)
     return record

@@ -43,9 +43,11 @@ from netswarm.radio.packets import NO_HOP
 __all__ = ["HopIndexProtocol", "RobustHopState", "choose_leader", "lowest_per_owner", "paper_hop_indices",
            "robust_hop_indices", "tail_hops"]
 
-
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+_NONE = np.iinfo(np.int64).max
 
 
 def tail_hops(owner: IntArray, nbr_hop: IntArray, nbr_tail: IntArray, own_hop: IntArray) -> IntArray:
@@ -56,9 +58,6 @@ def tail_hops(owner: IntArray, nbr_hop: IntArray, nbr_tail: IntArray, own_hop: I
     behind = (mine != NO_HOP) & (nbr_hop != NO_HOP) & (nbr_hop > mine)
     np.maximum.at(tail, owner[behind], nbr_tail[behind])
     return tail
-BoolArray = NDArray[np.bool_]
-
-_NONE = np.iinfo(np.int64).max
 
 
 def lowest_per_owner(owner: IntArray, value: IntArray, n_robots: int, mask: BoolArray) -> IntArray:

@@ -46,7 +46,6 @@ MIN_DEGREE = 2
 """Neighbours a robot needs in its table to call itself ready: biconnectivity's local condition."""
 
 
-
 def readiness_counts(owner: IntArray, neighbour_count: IntArray, ready: BoolArray, cap: int) -> IntArray:
     """Step 2's count for every robot: 0 if not ``ready``, else 1 + the smallest count among its own
     table rows (``neighbour_count``, aligned with ``owner``), capped at ``cap``."""

@@ -348,8 +348,6 @@ def metrics_from_log(path: Path) -> LogMetrics:
                 travel_start_s, init_bic = float(ev["t_s"]), bool(d["biconnected"])
             elif kind == "all_started":
                 skew_s = float(d["skew_s"])
-            elif kind == "start_order":
-                pass
             elif kind == "arrived":
                 arrival_s[int(d["robot"])] = float(d["travel_time_s"])
             elif kind == "end":
