@@ -100,8 +100,11 @@ def staleness(rows: list[Row]) -> str:
 
 
 def _variant(r: Row) -> str:
-    return str(_p(r, "variant", "")) or (
-        "robust" if _p(r, "motion.neighbour_estimate") == "dead_reckoning" else "paper")
+    if _p(r, "variant", ""):
+        return str(_p(r, "variant"))
+    if _p(r, "motion.neighbour_estimate") != "dead_reckoning":
+        return "paper"
+    return f"robust, {_p(r, 'leader.leader_wait', 'none')}-paced"
 
 
 def leader(rows: list[Row]) -> str:

@@ -419,7 +419,11 @@ class LeaderConfig(_Frozen):
     topology force alone — linear between (``"none"``, the paper: guidance whatever it hears).
     ``"depth"`` does that and also slows the leader when the swarm behind it grows deeper in hops (the
     tails of protocol.hierarchy) than ``wait_depth`` (default: the first depth heard in travel, plus two),
-    to a stop two hops deeper. ``lost_follower = "heading"``: a follower that has lost the
+    to a stop two hops deeper. ``"stretch"`` paces the leader by the longest link in the hierarchy
+    behind it — each robot's distance to its nearest neighbour with a lower index, the longest of them
+    flowing back to the leader in the HELLOs like the tails: full guidance below
+    ``stretch_slow_fraction`` of radio.range_m, none from ``stretch_stop_fraction`` on, linear between,
+    and none with an empty table. ``lost_follower = "heading"``: a follower that has lost the
     hierarchy (no hop index, or no neighbour that may attract it) keeps moving along its last heading,
     as a guidance force fading with time constant ``lost_heading_s`` (``"stop"``, the paper: it feels
     its neighbours' repulsion only and stands still). ``rear_attraction`` (hierarchical followers): the
@@ -435,12 +439,21 @@ class LeaderConfig(_Frozen):
     epoch_window_s: PositiveFloat = 8.0
     max_hop_index: Annotated[Int, Field(ge=1)] | None = None
     leader_attraction: Literal["all", "lower"] = "all"
-    leader_wait: Literal["none", "table", "depth"] = "none"
+    leader_wait: Literal["none", "table", "depth", "stretch"] = "none"
+    stretch_slow_fraction: Annotated[Float, Field(gt=0.0, lt=1.0)] = 0.95
+    stretch_stop_fraction: Annotated[Float, Field(gt=0.0, le=1.0)] = 0.99
     wait_depth: Annotated[Int, Field(ge=1, le=1_000_000)] | None = None
     wait_neighbours: Annotated[Int, Field(ge=2, le=1000)] = 3
     lost_follower: Literal["stop", "heading"] = "stop"
     lost_heading_s: PositiveFloat = 30.0
     rear_attraction: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
+
+    @model_validator(mode="after")
+    def _stretch_band(self) -> LeaderConfig:
+        if self.stretch_stop_fraction <= self.stretch_slow_fraction:
+            raise ValueError(f"stretch_stop_fraction: must be > stretch_slow_fraction "
+                             f"({self.stretch_slow_fraction})")
+        return self
 
 
 class StartRule(StrEnum):

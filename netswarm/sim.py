@@ -145,12 +145,13 @@ class _Run:
             self.hierarchy = HopIndexProtocol(
                 n, self.leader, lc.hop_rule, control_period_s=scenario.motion.control_period_s,
                 timeout_s=lc.leader_timeout_s, window_s=lc.epoch_window_s,
-                max_index=lc.max_hop_index if lc.max_hop_index is not None else max(1, n - 1))
+                max_index=lc.max_hop_index if lc.max_hop_index is not None else max(1, n - 1),
+                range_m=scenario.radio.range_m)
             self.hop, self.leader_seq = self.hierarchy.hop, self.hierarchy.epoch
             self.role[:] = int(Role.FOLLOWER)
             self.role[self.leader] = int(Role.LEADER)
             self.controller = FollowerController(scenario, self.path, self.leader, self.hop,
-                                                 tail=self.hierarchy.tail)
+                                                 tail=self.hierarchy.tail, stretch=self.hierarchy.stretch_m)
             self.hop_metrics = HopMetricsAccumulator(n, self.leader, self.path)
         self.claim_leader = np.full(n, -1, dtype=np.int64)
         self.claim_epoch = np.zeros(n, dtype=np.int64)
@@ -250,11 +251,12 @@ class _Run:
             start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * self.n
             vel = self.world.vel
             tail = self.hierarchy.tail.tolist() if self.hierarchy is not None else [NO_HOP] * self.n
+            stretch = self.hierarchy.stretch_m.tolist() if self.hierarchy is not None else [0.0] * self.n
             self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
                                         self.controller.arrived.tolist(), self.leader_seq.tolist(),
                                         self.claim_leader.tolist(), self.claim_epoch.tolist(),
                                         ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(),
-                                        vel[:, 2].tolist(), tail, strict=True))
+                                        vel[:, 2].tolist(), tail, stretch, strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
 
@@ -336,12 +338,12 @@ class _Run:
             self.rec.on_table_changes(now, added)
             self.rec.on_table_changes(now, expired)
         view = self.tables.view()
-        if self.hierarchy is not None:
-            self.hierarchy.update(view, now)
         believed = world.believed_positions()
-        walkers = self._elect(now, view, believed) if self.avoid is not None else None
         # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
         seen = view.dead_reckoned(now) if self.dead_reckoning else view
+        if self.hierarchy is not None:
+            self.hierarchy.update(seen, now, believed)
+        walkers = self._elect(now, view, believed) if self.avoid is not None else None
         out = self.controller.step(believed, seen, travelling=self.started, active=world.alive)
         if self.avoid is not None and walkers is not None:
             out = self._avoid(now, out, believed, walkers)

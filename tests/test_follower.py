@@ -203,7 +203,8 @@ def test_controller_refuses_a_leaderless_scenario():
 
 
 # ----------------------------------------------------------------------------------- beyond the paper
-def _variant(n: int, hop: list[int], tail: list[int] | None = None, **leader: Any) -> FollowerController:
+def _variant(n: int, hop: list[int], tail: list[int] | None = None, stretch: list[float] | None = None,
+             **leader: Any) -> FollowerController:
     scenario = parse_scenario({
         "swarm": {"n_robots": n},
         "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
@@ -211,7 +212,8 @@ def _variant(n: int, hop: list[int], tail: list[int] | None = None, **leader: An
         "adaptive": {"enabled": False},
     })
     return FollowerController(scenario, build_path(scenario.path), 0, np.asarray(hop, dtype=np.int64),
-                              tail=None if tail is None else np.asarray(tail, dtype=np.int64))
+                              tail=None if tail is None else np.asarray(tail, dtype=np.int64),
+                              stretch=None if stretch is None else np.asarray(stretch, dtype=float))
 
 
 def _leader_rows(k: int) -> tuple[list[list[float]], TableView]:
@@ -237,6 +239,25 @@ def test_a_depth_paced_leader_slows_as_the_swarm_behind_it_deepens(depth: int, s
     paced = _step(_variant(4, [0, 1, 1, 1], tail=tail, leader_wait="depth", wait_depth=5),
                   believed, view).f_guidance[0]
     np.testing.assert_allclose(paced, share * free)
+
+
+@pytest.mark.parametrize(("stretch_m", "share"), [(200.0, 1.0), (285.0, 1.0), (291.0, 0.5), (297.0, 0.0),
+                                               (400.0, 0.0)])
+def test_a_stretch_paced_leader_slows_as_the_longest_link_behind_it_nears_the_radio_range(
+        stretch_m: float, share: float):
+    # Rc = 300 m: full guidance up to 0.95 Rc (285 m), none from 0.99 Rc (297 m), linear between.
+    believed, view = _leader_rows(3)
+    free = _step(_variant(4, [0, 1, 1, 1]), believed, view).f_guidance[0]
+    paced = _step(_variant(4, [0, 1, 1, 1], stretch=[stretch_m, 0.0, 0.0, 0.0], leader_wait="stretch"),
+                  believed, view).f_guidance[0]
+    np.testing.assert_allclose(paced, share * free, atol=1e-12)
+
+
+def test_a_stretch_paced_leader_that_hears_nobody_waits():
+    believed, _ = _leader_rows(3)
+    alone = _table([], [], np.zeros((0, 3)), [])
+    out = _step(_variant(4, [0, 1, 1, 1], leader_wait="stretch"), believed, alone)
+    np.testing.assert_allclose(out.f_guidance[0], 0.0)
 
 
 def test_a_depth_paced_leader_takes_the_first_depth_it_hears_plus_two_as_its_limit():

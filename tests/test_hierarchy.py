@@ -246,3 +246,50 @@ def test_a_robots_tail_is_the_largest_index_heard_of_behind_it():
     # Robot 0 takes robot 1's tail (index 1 > 0); robot 1 takes robot 2's but not the stray's (no index)
     # nor robot 0's (index 0 is not behind it); robot 3 has nobody behind it.
     np.testing.assert_array_equal(tail, [3, 3, 3, 3, NO_HOP])
+
+
+def test_a_robots_link_is_its_distance_to_its_nearest_row_with_a_lower_index():
+    from netswarm.protocol.hierarchy import link_lengths
+
+    # Robot 1 (index 1) hears the leader at 250 m and robot 2 (index 2, behind) at 100 m; robot 2 hears
+    # robot 1 at 100 m and robot 3 (same index) at 10 m; robot 3 keeps index 2 but its rows are gone.
+    owner = np.array([0, 1, 1, 2, 2])
+    nbr = np.array([1, 0, 2, 1, 3])
+    dist = np.array([250.0, 250.0, 100.0, 100.0, 10.0])
+    hop = np.array([0, 1, 2, 2, NO_HOP])
+    link = link_lengths(owner, hop[nbr], dist, hop, 5, broken_m=300.0)
+    # The leader's link is its nearest row; robot 2 ignores its peer; robot 3 holds an index with no
+    # row to hold it by: broken; robot 4 has no index, so no link.
+    np.testing.assert_array_equal(link, [250.0, 250.0, 100.0, 300.0, 0.0])
+
+
+def test_a_robots_stretch_is_the_longest_link_heard_of_behind_it():
+    from netswarm.protocol.hierarchy import tail_stretch
+
+    # Chain 0 - 1 - 2 - 3; robot 1 also hears robot 4, a stray without an index advertising 999 m.
+    owner = np.array([0, 1, 1, 1, 2, 2, 3])
+    nbr = np.array([1, 0, 2, 4, 1, 3, 2])
+    hop = np.array([0, 1, 2, 3, NO_HOP])
+    link = np.array([200.0, 200.0, 290.0, 150.0, 0.0])
+    heard = np.array([290.0, 0.0, 290.0, 999.0, 200.0, 150.0, 290.0])  # each row's advertised stretch
+    stretch = tail_stretch(owner, hop[nbr], heard, hop, link)
+    # Robot 0 and 1 take robot 2's 290 m from behind; robot 2 its own link; nobody takes the stray's,
+    # nor a stretch from ahead (robot 3 hears robot 2's 290 m but robot 2 is not behind it).
+    np.testing.assert_array_equal(stretch, [290.0, 290.0, 290.0, 150.0, 0.0])
+
+
+@given(st.integers(2, 12), st.integers(0, 2**31 - 1))
+@settings(max_examples=60, deadline=None)
+def test_a_stretch_is_never_shorter_than_the_robots_own_link(n: int, seed: int):
+    from netswarm.protocol.hierarchy import link_lengths, tail_stretch
+
+    rng = np.random.default_rng(seed)
+    owner, nbr = np.nonzero(rng.random((n, n)) < 0.5)
+    keep = owner != nbr
+    owner, nbr = owner[keep], nbr[keep]
+    hop = rng.integers(-1, 4, n)
+    dist = rng.uniform(0.0, 300.0, owner.shape[0])
+    link = link_lengths(owner, hop[nbr], dist, hop, n, broken_m=300.0)
+    stretch = tail_stretch(owner, hop[nbr], rng.uniform(0.0, 300.0, owner.shape[0]), hop, link)
+    assert np.all(stretch >= link)
+    assert np.all(stretch[hop == NO_HOP] == 0.0)

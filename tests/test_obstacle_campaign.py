@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -72,3 +73,19 @@ def test_on_random_layouts_every_robot_arrives_none_enters_and_none_is_lost(inde
     assert rec["member_loss"] == 0, lay
     assert rec["arrived_fraction"] == 1.0, lay
     assert succeeded(rec)
+
+
+@pytest.mark.parametrize(("leader", "whole"), [
+    ({"leader_attraction": "lower"}, False),
+    ({"leader_attraction": "lower", "leader_wait": "stretch"}, True),
+])
+def test_a_stretch_paced_leader_keeps_the_swarm_it_outruns_after_a_walk(leader: dict[str, str],
+                                                                          whole: bool) -> None:
+    # Layout 76 (a 102 m sphere on a 2-D polyline, N = 13): the untethered leader walks round the sphere
+    # and leaves its followers behind; paced by the longest link behind it, it brings all of them.
+    lay = layout(13, 76)
+    scenario = scenario_for(lay, "hierarchical")
+    scenario["leader"].update(leader)
+    scenario["run"]["max_time_s"] = 1500.0
+    record = run_one(scenario, int(lay["seed"]))
+    assert (record["member_loss"] == 0 and record["arrived_fraction"] == 1.0) is whole

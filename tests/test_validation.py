@@ -120,6 +120,8 @@ def test_a_byte_order_mark_is_named_in_the_error(tmp_path: Path, capsys: pytest.
      "faults.failures.1.count: the failures up to here take 5 robots, more than the 4 that can fail"),
     ({"swarm": {"deploy_spacing_m": 1e9}}, "swarm.deploy_spacing_m: must not exceed radio.range_m (300.0)"),
     ({"seed": 2**63}, "seed: Input should be less than or equal to 9223372036854775807"),
+    ({"leader": {"strategy": "hierarchical", "leader_wait": "stretch", "stretch_slow_fraction": 0.99}},
+     "leader.stretch_stop_fraction: must be > stretch_slow_fraction (0.99)"),
 ])
 def test_values_that_cannot_be_meant_are_refused_naming_the_field(data: dict[str, Any], message: str) -> None:
     with pytest.raises(ScenarioError) as info:

@@ -119,7 +119,7 @@ class FollowerController(RoleController):
     """
 
     def __init__(self, scenario: Scenario, path: Path, leader: int, hop_index: IntArray,
-                 tail: IntArray | None = None) -> None:
+                 tail: IntArray | None = None, stretch: FloatArray | None = None) -> None:
         if scenario.leader.strategy is Strategy.LEADERLESS:
             raise ValueError("FollowerController needs leader.strategy hierarchical or egalitarian")
         super().__init__(scenario, path, hop_index,
@@ -132,6 +132,8 @@ class FollowerController(RoleController):
         # The leader's own tail (protocol.hierarchy.tail_hops), updated in place by the protocol.
         self.tail = tail if tail is not None else np.full(self.n, NO_HOP, dtype=np.int64)
         self.wait_depth: int | None = lc.wait_depth
+        # The leader's stretch (protocol.hierarchy.tail_stretch), updated in place by the protocol.
+        self.stretch = stretch if stretch is not None else np.zeros(self.n)
         self.lost_heading = lc.lost_follower == "heading"
         # Lost followers' memory (lost_follower = "heading"): last heading while on the hierarchy, and
         # how long each has been lost.
@@ -146,6 +148,17 @@ class FollowerController(RoleController):
 
     def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
         if self.leader_wait == "none":
+            return
+        if self.leader_wait == "stretch":
+            # The longest link between any robot and the hierarchy ahead of it, as the tails of
+            # protocol.hierarchy report it: full guidance while it is short of stretch_slow_fraction Rc,
+            # none from stretch_stop_fraction Rc on (and none with an empty table), linear between.
+            lc, rc = self.cfg.leader, self.cfg.radio.range_m
+            if not (view.owner == self.leader).any():
+                f_g[self.leader] = 0.0
+                return
+            lo, hi = lc.stretch_slow_fraction * rc, lc.stretch_stop_fraction * rc
+            f_g[self.leader] *= min(1.0, max(0.0, (hi - float(self.stretch[self.leader])) / (hi - lo)))
             return
         # The leader moves on only as fast as its own table says its followers are with it. One
         # neighbour is a chain's end, not a swarm: full guidance from wait_neighbours on, none with one

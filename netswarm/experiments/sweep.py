@@ -90,6 +90,9 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     # still, which no run in the stores made before it does (issue #13: 5,207 walking rounds of the
     # Fig. 10 runs never came near its threshold; nine of their runs checked bit for bit).
     ("obstacles.walker_topology", "bounded", ()),
+    # Used only by leader_wait = "stretch", added after the "depth" runs of robust_leader.toml.
+    ("leader.stretch_slow_fraction", 0.95, ()),
+    ("leader.stretch_stop_fraction", 0.99, ()),
 )
 
 

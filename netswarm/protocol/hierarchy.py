@@ -123,7 +123,7 @@ class HopIndexProtocol:
     """
 
     def __init__(self, n_robots: int, leader: int, rule: HopRule, *, control_period_s: float,
-                 timeout_s: float, window_s: float, max_index: int) -> None:
+                 timeout_s: float, window_s: float, max_index: int, range_m: float = math.inf) -> None:
         self.n = n_robots
         self.leader = leader
         self.rule = rule
@@ -135,10 +135,12 @@ class HopIndexProtocol:
         self.hop[leader] = 0
         self.epoch = np.full(n_robots, -1, dtype=np.int64)
         self.tail = np.full(n_robots, NO_HOP, dtype=np.int64)
+        self.stretch_m = np.zeros(n_robots)
+        self.range_m = range_m
         self.rounds = 0
         self.state = RobustHopState.empty(n_robots)
 
-    def update(self, view: TableView, now_s: float) -> None:
+    def update(self, view: TableView, now_s: float, believed: FloatArray | None = None) -> None:
         """One round: the leader advances its epoch; every follower re-derives its index from its table."""
         if self.rule is HopRule.PAPER:
             self.hop[:] = paper_hop_indices(view.owner, view.hop_index, self.n, self.leader)
@@ -155,6 +157,37 @@ class HopIndexProtocol:
         self.rounds += 1
         if view.tail_hops.shape[0] == view.size:  # hand-built views carry no tails
             self.tail[:] = tail_hops(view.owner, view.hop_index, view.tail_hops, self.hop)
+        if believed is not None and view.stretch_m.shape[0] == view.size:
+            d = np.sqrt(((view.position - believed[view.owner]) ** 2).sum(axis=1))
+            link = link_lengths(view.owner, view.hop_index, d, self.hop, self.n, self.range_m)
+            self.stretch_m[:] = tail_stretch(view.owner, view.hop_index, view.stretch_m, self.hop, link)
+
+
+def tail_stretch(owner: IntArray, nbr_hop: IntArray, nbr_stretch: FloatArray, own_hop: IntArray,
+                 link_m: FloatArray) -> FloatArray:
+    """Each robot's stretch: the longest of its own link to the hierarchy (``link_m``) and the stretches
+    its table rows advertise from neighbours behind it (larger index), as :func:`tail_hops` does for
+    hops. ``NO_HOP`` robots have none (0)."""
+    stretch = np.where(own_hop != NO_HOP, link_m, 0.0)
+    mine = own_hop[owner]
+    behind = (mine != NO_HOP) & (nbr_hop != NO_HOP) & (nbr_hop > mine)
+    np.maximum.at(stretch, owner[behind], nbr_stretch[behind])
+    return stretch
+
+
+def link_lengths(owner: IntArray, nbr_hop: IntArray, distance_m: FloatArray, own_hop: IntArray,
+                 n_robots: int, broken_m: float) -> FloatArray:
+    """Each robot's link to the hierarchy: the distance to its nearest table row with a lower index
+    than its own (for the leader, index 0: its nearest row); 0 without one."""
+    mine = own_hop[owner]
+    up = (mine != NO_HOP) & (nbr_hop != NO_HOP) & ((nbr_hop < mine) | (mine == 0))
+    link = np.full(n_robots, np.inf)
+    np.minimum.at(link, owner[up], distance_m[up])
+    # An index without a row to hold it by (the rows expired; the index outlives them until the leader
+    # timeout): the link has broken — the longest stretch there is.
+    link[~np.isfinite(link)] = broken_m
+    link[own_hop == NO_HOP] = 0.0
+    return link
 
 
 def choose_leader(positions: FloatArray, waypoints: FloatArray, *, leader_id: int | None,

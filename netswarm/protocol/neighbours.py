@@ -52,6 +52,7 @@ class TableView:
     # The velocity each entry's HELLO advertised; empty in hand-built views.
     velocity: FloatArray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.float64))
     tail_hops: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    stretch_m: FloatArray = field(default_factory=lambda: np.zeros(0, dtype=np.float64))
 
     @property
     def size(self) -> int:
@@ -119,6 +120,7 @@ class NeighbourTables:
         self._start_at = np.full(cap, np.inf)
         self._vel = np.zeros((cap, 3))
         self._tail = np.full(cap, -1, dtype=np.int64)
+        self._stretch = np.zeros(cap)
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
@@ -148,6 +150,7 @@ class NeighbourTables:
         self._start_at = grown(self._start_at, np.inf)
         self._vel = grown(self._vel, 0.0)
         self._tail = grown(self._tail, -1)
+        self._stretch = grown(self._stretch, 0.0)
         self._cap = cap
 
     def __len__(self) -> int:
@@ -227,6 +230,7 @@ class NeighbourTables:
         self._start_at[sl] = f[:, 13]
         self._vel[sl] = f[:, 14:17]
         self._tail[sl] = f[:, 17].astype(np.int64)
+        self._stretch[sl] = f[:, 18]
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -296,4 +300,5 @@ class NeighbourTables:
             leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
             claim_epoch=self._claim_epoch[slots], ready_hops=self._ready_hops[slots],
             start_at_s=self._start_at[slots], velocity=self._vel[slots], tail_hops=self._tail[slots],
+            stretch_m=self._stretch[slots],
         )

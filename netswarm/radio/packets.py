@@ -52,3 +52,5 @@ class Hello(NamedTuple):
     vz_mps: float = 0.0
     # The largest hop index heard of behind the sender (protocol.hierarchy.tail_hops); -1: none.
     tail_hops: int = -1
+    # The longest link to the hierarchy heard of behind the sender (protocol.hierarchy.tail_stretch), m.
+    stretch_m: float = 0.0
