@@ -60,7 +60,7 @@ def test_report_lists_every_failure_with_its_layout():
                      "wall_time_s": 1.0})
     text = report_markdown(rows, title="t", command="c")
     assert "1/1 (100.0 %)" in text and "0/1 (0.0 %)" in text
-    assert "**Failures: 1**" in text and "arrived 0.50 (timed out)" in text
+    assert f"**Failures: {len(STRATEGIES) - 1}**" in text and "arrived 0.50 (timed out)" in text
     assert json.dumps(lay["shape"], separators=(",", ":")) in text
 
 

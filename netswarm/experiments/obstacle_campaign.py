@@ -4,8 +4,16 @@ Paper §III-C promises that a swarm "bypass[es] obstacles without partitioning t
 (temporary) leader walks the obstacle's boundary from U to V (Algorithm 4.1), followers are held off it
 by the virtual support force (Algorithm 4.2), a leaderless swarm elects the walker (Algorithm 4.3). The
 paper shows it for one layout, a 600 m circle on a straight line. This campaign draws layouts at random
-and checks the promise on each, for both strategies (``leaderless`` with the election, ``hierarchical``
-with the robust hop rule):
+and checks the promise on each, for three organisations of the swarm:
+
+* ``leaderless`` — the election of Algorithm 4.3 (Table II for everyone);
+* ``hierarchical`` — the paper's leader case as §III-B places it: the leader nearest the deployment's
+  centroid (Fig. 5(a)), Table II for the leader (tethered: attracted by all its neighbours), eq. (7)
+  for the followers, the robust hop rule;
+* ``hierarchical_robust`` — the same leader case after its warm-up, beyond the paper: the leader at the
+  front (``leader.choice = "front"``), paced by the longest link in the hierarchy behind it
+  (``leader.leader_wait = "stretch"``). ``docs/obstacle-results.md`` says why both changes were needed.
+
 
 * a **layout** (:func:`layout`) is a pure function of ``(campaign seed, index)``: its numbers come from
   the named stream ``"campaign.layout"`` of :class:`netswarm.rng.Streams`, index by index, so layout 17
@@ -68,7 +76,7 @@ __all__ = [
 ]
 
 CAMPAIGN = "obstacle_campaign"
-STRATEGIES = ("leaderless", "hierarchical")
+STRATEGIES = ("leaderless", "hierarchical", "hierarchical_robust")
 _BEGIN, _END = "<!-- obstacle-campaign:begin -->", "<!-- obstacle-campaign:end -->"
 
 
@@ -201,9 +209,11 @@ def layout(campaign_seed: int, index: int, space: LayoutSpace = SPACE) -> dict[s
 
 def scenario_for(lay: Mapping[str, Any], strategy: str, space: LayoutSpace = SPACE) -> dict[str, Any]:
     """The scenario (a plain dict for :func:`netswarm.config.parse_scenario`) of a layout and strategy."""
-    leader: dict[str, Any] = {"strategy": strategy}
-    if strategy == "hierarchical":
+    leader: dict[str, Any] = {"strategy": "leaderless" if strategy == "leaderless" else "hierarchical"}
+    if strategy != "leaderless":
         leader["hop_rule"] = "robust"
+    if strategy == "hierarchical_robust":
+        leader.update(choice="front", leader_wait="stretch")
     return {
         "name": f"{CAMPAIGN}_{strategy}",
         "seed": int(lay["seed"]),
