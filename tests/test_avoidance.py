@@ -368,3 +368,19 @@ def test_3d_walk_round_a_bend_inside_the_obstacle_leaves_on_the_next_leg():
     assert idx == 2
     assert box.nearest(track).distance_m.min() > 240.0
     assert np.linalg.norm(track[-1] - waypoints[-1]) <= STEP_M
+
+
+def test_3d_walk_round_an_unbounded_cylinder_stays_horizontal_and_comes_back():
+    # Campaign layout 143's geometry: a 3-D polyline bending 45 m outside an infinite vertical cylinder.
+    # A tilted following plane cuts the pillar in an ever longer ellipse; the walk must go round it
+    # horizontally and rejoin the path beyond, never leaving the altitudes the path spans.
+    obs = Obstacles((Cylinder(np.array([3738.0, -649.0, 54.0]), 288.0),))
+    waypoints = np.array([[0.0, 0.0, 0.0], [1764.0, 71.0, 242.0], [4070.0, -687.0, 24.0],
+                          [5494.0, 90.0, 346.0]])
+    track, events, idx = _walk(obs, waypoints, _params(), max_steps=6000)
+    kinds = [e for e, _, _ in events]
+    assert kinds[0] is BoundaryEvent.HIT and kinds[-1] is BoundaryEvent.RESUME
+    low, high = waypoints[:, 2].min(), waypoints[:, 2].max()
+    assert low - 1.0 <= track[:, 2].min() and track[:, 2].max() <= high + 1.0
+    assert idx == 3 and np.linalg.norm(track[-1] - waypoints[-1]) <= STEP_M
+    assert obs.nearest(track).distance_m.min() > 240.0

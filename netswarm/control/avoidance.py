@@ -39,7 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.geometry.obstacles import Obstacles, Shape, segment_entry
+from netswarm.geometry.obstacles import Cylinder, Obstacles, Shape, segment_entry
 from netswarm.obstacles_config import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
 
 __all__ = [
@@ -266,6 +266,21 @@ def _plane_normal(s: FloatArray, n: FloatArray) -> FloatArray:
     return m if float(m @ np.cross(_Z, s)) >= 0.0 else -m
 
 
+def _round_only(shape: Shape) -> bool:
+    """A cylinder unbounded both ways: nothing goes over or under it, so a walk goes round it,
+    horizontally. Any tilted plane cuts such a pillar in an ellipse that grows without bound as the plane
+    steepens; a steep one sent a 3-D walk 24 km down the axis (campaign layout 143)."""
+    return isinstance(shape, Cylinder) and bool(np.isinf(shape.z_min_m) and np.isinf(shape.z_max_m))
+
+
+def _walk_plane(shape: Shape, s: FloatArray, n: FloatArray, horizontal: bool) -> FloatArray:
+    """The following plane's "up": :func:`_plane_normal`, or horizontal for a 2-D swarm, under
+    ``follow_plane = "horizontal"`` and round an unbounded cylinder (:func:`_round_only`)."""
+    if horizontal or _round_only(shape):
+        return _Z.copy()
+    return _plane_normal(s, n)
+
+
 def _follow_direction(st: Following, pos: FloatArray, dist_m: float, normal: FloatArray,
                       standoff_m: float) -> FloatArray:
     """Tangent of the offset surface in the following plane, turned by the hand rule, with corrections
@@ -336,7 +351,7 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         s = _unit(goal - anchor)
         if not s.any():
             s = _unit(goal - pos)
-        m = _Z.copy() if params.horizontal else _plane_normal(s, n_k)
+        m = _walk_plane(obstacles.shapes[k], s, n_k, params.horizontal)
         if params.hand_rule is HandRule.SHORTER:
             # The side whose tangent turns less from the travel direction; left on a tie.
             hand = 1 if float(np.cross(m, n_k) @ s) >= 0.0 else -1
@@ -523,6 +538,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
             event = BoundaryEvent.UNREACHABLE
     dist, normal = obstacles.shapes[state.obstacle].query(pos)
     plane, origin = state.plane_normal, state.plane_origin
+    shape = obstacles.shapes[state.obstacle]
     if event in (BoundaryEvent.SKIP, BoundaryEvent.LOOP) and not params.horizontal:
         # 3-D: the walk went round its plane without meeting V. Turn the plane to contain the line to
         # rejoin, as at a hit: P_i P_{i+2} under the segment rule; under the path rule the leg that
@@ -533,7 +549,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         else:
             f = _first_reachable(obstacles.shapes[state.obstacle], wp, target, params)
             start, end = (state.anchor if f == state.first_target else wp[f - 1]), wp[f]
-        plane, origin = _plane_normal(_unit(end - start), normal[0]), start.copy()
+        plane, origin = _walk_plane(shape, _unit(end - start), normal[0], False), start.copy()
     state = replace(state, plane_normal=plane, plane_origin=origin)
     heading = _follow_direction(state, pos, float(dist[0]), normal[0], params.standoff)
     st = replace(state, target=target, hit_progress_m=progress, left_hit=left, previous=pos.copy(),
