@@ -43,7 +43,8 @@ def tables(draw: Any, n: int = N) -> dict[int, list[dict[str, Any]]]:
         nbrs = sorted(draw(st.lists(st.sampled_from(others), unique=True, max_size=n - 1)))
         out[i] = [{"nbr": j, "pos": draw(point), "hop": draw(st.integers(NO_HOP, n)),
                    "arrived": draw(st.booleans()), "ready": draw(st.integers(0, n)),
-                   "start_at": draw(st.sampled_from([np.inf, 15.0, 30.0])), "lseq": draw(st.integers(-1, 5))}
+                   "start_at": draw(st.sampled_from([np.inf, 15.0, 30.0])), "lseq": draw(st.integers(-1, 5)),
+                   "tail": draw(st.integers(NO_HOP, n)), "stretch": draw(st.floats(0.0, 400.0))}
                   for j in nbrs]
     return out
 
@@ -61,7 +62,8 @@ def _view(rows: dict[int, list[dict[str, Any]]]) -> TableView:
         seq=np.zeros(k, dtype=np.int64), role=np.zeros(k, dtype=np.int64), hop_index=col("hop", np.int64),
         arrived=col("arrived", bool), leader_seq=col("lseq", np.int64),
         claim_leader=np.full(k, -1, dtype=np.int64), claim_epoch=np.zeros(k, dtype=np.int64),
-        ready_hops=col("ready", np.int64), start_at_s=col("start_at", float))
+        ready_hops=col("ready", np.int64), start_at_s=col("start_at", float),
+        velocity=np.zeros((k, 3)), tail_hops=col("tail", np.int64), stretch_m=col("stretch", float))
 
 
 def _mixed(mine: dict[int, list[dict[str, Any]]], theirs: dict[int, list[dict[str, Any]]],
@@ -138,17 +140,25 @@ def test_a_robots_start_decision_depends_only_on_its_own_table_and_speed(i, rows
 
 
 @settings(max_examples=60)
-@given(i=st.integers(0, N - 1), rule=st.sampled_from(list(HopRule)), rows=tables(), others=tables())
-def test_a_robots_hop_index_depends_only_on_its_own_table(i, rule, rows, others):
+@given(i=st.integers(0, N - 1), rule=st.sampled_from(list(HopRule)), rows=tables(), others=tables(),
+       believed=st.lists(point, min_size=N, max_size=N), fake=st.lists(point, min_size=N, max_size=N))
+def test_a_robots_hop_index_tail_and_stretch_depend_only_on_its_own_table(i, rule, rows, others, believed,
+                                                                          fake):
     def proto() -> HopIndexProtocol:
-        return HopIndexProtocol(N, 0, rule, control_period_s=0.5, timeout_s=3.0, window_s=2.0, max_index=N)
+        return HopIndexProtocol(N, 0, rule, control_period_s=0.5, timeout_s=3.0, window_s=2.0, max_index=N,
+                                range_m=300.0)
 
+    mine = np.array(believed, dtype=float)
+    theirs = np.array(fake, dtype=float)
+    theirs[i] = mine[i]  # others' beliefs about themselves change; robot i's own does not
     a, b = proto(), proto()
     for k in range(4):
-        a.update(_view(rows), 0.5 * k)
-        b.update(_view(_mixed(rows, others, i)), 0.5 * k)
+        a.update(_view(rows), 0.5 * k, mine)
+        b.update(_view(_mixed(rows, others, i)), 0.5 * k, theirs)
         assert a.hop[i] == b.hop[i]
         assert a.epoch[i] == b.epoch[i]
+        assert a.tail[i] == b.tail[i]
+        assert a.stretch_m[i] == b.stretch_m[i]
 
 
 # Modules that hold or compute ground truth: a robot's code must not import them.
