@@ -267,9 +267,10 @@ def _plane_normal(s: FloatArray, n: FloatArray) -> FloatArray:
 
 
 def _round_only(shape: Shape) -> bool:
-    """A cylinder unbounded both ways: nothing goes over or under it, so a walk goes round it,
-    horizontally. Any tilted plane cuts such a pillar in an ellipse that grows without bound as the plane
-    steepens; a steep one sent a 3-D walk 24 km down the axis (campaign layout 143)."""
+    """A cylinder unbounded both ways: nothing goes over or under it, so a walk goes round it as a
+    horizontal walk does (``follow_plane = "horizontal"``: at U's altitude, meeting the line to rejoin at
+    any altitude above or below). Any tilted plane cuts such a pillar in an ellipse that grows without
+    bound as the plane steepens; a steep one sent a 3-D walk 24 km down the axis (campaign layout 143)."""
     return isinstance(shape, Cylinder) and bool(np.isinf(shape.z_min_m) and np.isinf(shape.z_max_m))
 
 
@@ -360,7 +361,8 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         loop_point = pos + (params.standoff - d_k) * n_k
         # A horizontal walk in 3-D keeps U's altitude: the plane through P_i would pull the robot to P_i's
         # altitude, where a climbing or descending segment may never be met.
-        origin = pos.copy() if params.horizontal and not params.planar else anchor.copy()
+        level = params.horizontal or _round_only(obstacles.shapes[k])
+        origin = pos.copy() if level and not params.planar else anchor.copy()
         st = Following(int(k), hand, pos.copy(), loop_point, anchor.copy(), m, next_index,
                        _progress_on(anchor, goal, pos), False, pos.copy(), s, origin, s, next_index,
                        _progress_on(anchor, goal, pos))
@@ -443,7 +445,7 @@ def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatA
     """
     m = st.plane_normal
     move = pos - st.previous
-    reach = np.inf if params.horizontal else params.standoff
+    reach = np.inf if params.horizontal or _round_only(shape) else params.standoff
     found: list[tuple[float, int, FloatArray]] = []
     for c in range(starts.shape[0]):
         seg = ends[c] - starts[c]
@@ -539,7 +541,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
     dist, normal = obstacles.shapes[state.obstacle].query(pos)
     plane, origin = state.plane_normal, state.plane_origin
     shape = obstacles.shapes[state.obstacle]
-    if event in (BoundaryEvent.SKIP, BoundaryEvent.LOOP) and not params.horizontal:
+    if event in (BoundaryEvent.SKIP, BoundaryEvent.LOOP) and not (params.horizontal or _round_only(shape)):
         # 3-D: the walk went round its plane without meeting V. Turn the plane to contain the line to
         # rejoin, as at a hit: P_i P_{i+2} under the segment rule; under the path rule the leg that
         # leaves the obstacle (into the first reachable waypoint) — the plane of the leg into P_{i+1}
@@ -549,7 +551,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         else:
             f = _first_reachable(obstacles.shapes[state.obstacle], wp, target, params)
             start, end = (state.anchor if f == state.first_target else wp[f - 1]), wp[f]
-        plane, origin = _walk_plane(shape, _unit(end - start), normal[0], False), start.copy()
+        plane, origin = _plane_normal(_unit(end - start), normal[0]), start.copy()
     state = replace(state, plane_normal=plane, plane_origin=origin)
     heading = _follow_direction(state, pos, float(dist[0]), normal[0], params.standoff)
     st = replace(state, target=target, hit_progress_m=progress, left_hit=left, previous=pos.copy(),
