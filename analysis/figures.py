@@ -154,13 +154,15 @@ def p(row: Row, key: str, default: Any = None) -> Any:
 
 def case_of(row: Row) -> str:
     """Message-loss sweeps: "leaderless", "leader" (hierarchical, the paper's rules), "leader, robust"
-    (the robust variant of docs/message-loss.md) or "obstacle" (leaderless + obstacle)."""
+    (the robust variant of docs/message-loss.md, depth-paced), "leader, robust (stretch)" (the same,
+    stretch-paced) or "obstacle" (leaderless + obstacle)."""
     strategy = row.get("strategy") or p(row, "leader.strategy", "leaderless")
     has_obstacle = not math.isnan(row.get("obstacle_clearance_min_m") or math.nan) or bool(
         p(row, "obstacles.shapes", None))
     if strategy == "hierarchical":
         if p(row, "leader.lost_follower", "stop") == "heading":
-            return "leader, robust"
+            stretch = p(row, "leader.leader_wait") == "stretch"
+            return "leader, robust (stretch)" if stretch else "leader, robust"
         return "leader + obstacle" if has_obstacle else "leader"
     return "obstacle" if has_obstacle else "leaderless"
 
@@ -514,7 +516,7 @@ LOSS_METRICS: tuple[tuple[str, str, Callable[[Row], Any]], ...] = (
     ("election", "election convergence (s, obstacle case)", lambda r: r["election_converge_s"]),
     ("missing", "true neighbours missing from tables", lambda r: r["table_missing_fraction"]),
 )
-CASES = ("leaderless", "leader", "leader, robust", "obstacle")
+CASES = ("leaderless", "leader", "leader, robust", "leader, robust (stretch)", "obstacle")
 
 
 def _loss_p(r: Row) -> float:
@@ -550,7 +552,8 @@ def loss_figure(studies: Sequence[tuple[str, list[Row], Callable[[Row], float]]]
     fig, axes = plt.subplots(2, 4, figsize=(17, 7.5))
     styles = ("-", "--", ":")
     colours = {"leaderless": "tab:blue", "leader": "tab:orange", "obstacle": "tab:green",
-               "leader + obstacle": "tab:red", "leader, robust": "tab:purple"}
+               "leader + obstacle": "tab:red", "leader, robust": "tab:purple",
+               "leader, robust (stretch)": "tab:brown"}
     table: list[list[Any]] = []
     for k, (label, rows, xfn) in enumerate(studies):
         xs = sorted({xfn(r) for r in rows})

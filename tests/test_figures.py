@@ -110,3 +110,16 @@ def test_figures_without_results_is_a_one_line_error_and_exit_2(tmp_path: Path, 
     err = capsys.readouterr().err
     assert err.startswith("netswarm: error: ") and err.count("\n") == 1
     assert not (tmp_path / "figs").exists()
+
+
+@pytest.mark.parametrize(("params", "case"), [
+    ({"leader.strategy": "hierarchical"}, "leader"),
+    ({"leader.strategy": "hierarchical", "leader.lost_follower": "heading", "leader.leader_wait": "depth"},
+     "leader, robust"),
+    ({"leader.strategy": "hierarchical", "leader.lost_follower": "heading", "leader.leader_wait": "stretch"},
+     "leader, robust (stretch)"),
+    ({"leader.strategy": "leaderless"}, "leaderless"),
+])
+def test_each_robust_leader_pacing_is_its_own_case_in_the_loss_figures(params: dict[str, Any], case: str):
+    row = {"params": params, "strategy": params["leader.strategy"], "obstacle_clearance_min_m": math.nan}
+    assert figures.case_of(row) == case
