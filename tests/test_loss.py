@@ -253,3 +253,12 @@ def test_uniform_stream_hands_out_exactly_the_generators_sequence_in_order() -> 
     stream = UniformStream(np.random.default_rng(77), block=1000)
     got = np.concatenate([stream.take(k) for k in sizes])
     np.testing.assert_array_equal(got, np.random.default_rng(77).random(sum(sizes)))
+
+
+def test_build_loss_chain_refuses_a_model_it_cannot_build_instead_of_dropping_it() -> None:
+    class Unknown:  # e.g. a loss config from a plug-in the chain does not know
+        kind = "shadowing"
+
+    with pytest.raises(ValueError, match=r"radio\.loss\.1\.kind: unknown model"):
+        build_loss_chain((BernoulliLoss(p=0.1), Unknown()), n_robots=3, range_m=100.0,  # type: ignore[arg-type]
+                         rng_for=_rngs(2))

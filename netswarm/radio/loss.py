@@ -200,4 +200,7 @@ def build_loss_chain(configs: Sequence[LossConfig], *, n_robots: int, range_m: f
             models.append(DistanceLossModel(cfg.exponent, cfg.loss_at_range, range_m, rng))
         elif isinstance(cfg, GilbertElliottLoss):
             models.append(GilbertElliottLossModel(cfg, n_robots, rng))
+        else:
+            # As build_delay_model does: a model the chain cannot build must not be dropped silently.
+            raise ValueError(f"radio.loss.{i}.kind: unknown model {cfg!r}")
     return LossChain(models)
