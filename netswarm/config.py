@@ -423,7 +423,8 @@ class LeaderConfig(_Frozen):
     behind it — each robot's distance to its nearest neighbour with a lower index, the longest of them
     flowing back to the leader in the HELLOs like the tails: full guidance below
     ``stretch_slow_fraction`` of radio.range_m, none from ``stretch_stop_fraction`` on, linear between,
-    and none with an empty table. ``lost_follower = "heading"``: a follower that has lost the
+    and none with an empty table; ``"depth_stretch"`` paces it by both, their shares multiplied.
+    ``lost_follower = "heading"``: a follower that has lost the
     hierarchy (no hop index, or no neighbour that may attract it) keeps moving along its last heading,
     as a guidance force fading with time constant ``lost_heading_s`` (``"stop"``, the paper: it feels
     its neighbours' repulsion only and stands still). ``rear_attraction`` (hierarchical followers): the
@@ -439,7 +440,7 @@ class LeaderConfig(_Frozen):
     epoch_window_s: PositiveFloat = 8.0
     max_hop_index: Annotated[Int, Field(ge=1)] | None = None
     leader_attraction: Literal["all", "lower"] = "all"
-    leader_wait: Literal["none", "table", "depth", "stretch"] = "none"
+    leader_wait: Literal["none", "table", "depth", "stretch", "depth_stretch"] = "none"
     stretch_slow_fraction: Annotated[Float, Field(gt=0.0, lt=1.0)] = 0.95
     stretch_stop_fraction: Annotated[Float, Field(gt=0.0, le=1.0)] = 0.99
     wait_depth: Annotated[Int, Field(ge=1, le=1_000_000)] | None = None

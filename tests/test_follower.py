@@ -253,6 +253,17 @@ def test_a_stretch_paced_leader_slows_as_the_longest_link_behind_it_nears_the_ra
     np.testing.assert_allclose(paced, share * free, atol=1e-12)
 
 
+@pytest.mark.parametrize(("depth", "stretch_m", "share"), [(5, 200.0, 1.0), (6, 200.0, 0.5), (5, 291.0, 0.5),
+                                                       (6, 291.0, 0.25), (7, 200.0, 0.0), (5, 297.0, 0.0)])
+def test_a_leader_paced_by_depth_and_stretch_takes_the_product_of_both_shares(depth: int, stretch_m: float,
+                                                                              share: float):
+    believed, view = _leader_rows(3)
+    free = _step(_variant(4, [0, 1, 1, 1]), believed, view).f_guidance[0]
+    paced = _step(_variant(4, [0, 1, 1, 1], tail=[depth, 1, 1, 1], stretch=[stretch_m, 0.0, 0.0, 0.0],
+                           leader_wait="depth_stretch", wait_depth=5), believed, view).f_guidance[0]
+    np.testing.assert_allclose(paced, share * free, atol=1e-12)
+
+
 def test_a_stretch_paced_leader_that_hears_nobody_waits():
     believed, _ = _leader_rows(3)
     alone = _table([], [], np.zeros((0, 3)), [])

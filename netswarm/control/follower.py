@@ -150,33 +150,44 @@ class FollowerController(RoleController):
         if self.leader_wait == "none":
             return
         if self.leader_wait == "stretch":
-            # The longest link between any robot and the hierarchy ahead of it, as the tails of
-            # protocol.hierarchy report it: full guidance while it is short of stretch_slow_fraction Rc,
-            # none from stretch_stop_fraction Rc on (and none with an empty table), linear between.
-            lc, rc = self.cfg.leader, self.cfg.radio.range_m
-            if not (view.owner == self.leader).any():
-                f_g[self.leader] = 0.0
-                return
-            lo, hi = lc.stretch_slow_fraction * rc, lc.stretch_stop_fraction * rc
-            f_g[self.leader] *= min(1.0, max(0.0, (hi - float(self.stretch[self.leader])) / (hi - lo)))
+            f_g[self.leader] *= self._stretch_share(view)
             return
+        share = self._table_share(view)
+        if self.leader_wait in ("depth", "depth_stretch"):
+            share *= self._depth_share()
+        f_g[self.leader] *= share
+        if self.leader_wait == "depth_stretch":
+            f_g[self.leader] *= self._stretch_share(view)
+
+    def _table_share(self, view: TableView) -> float:
         # The leader moves on only as fast as its own table says its followers are with it. One
         # neighbour is a chain's end, not a swarm: full guidance from wait_neighbours on, none with one
         # or none, linear between.
         k = self.cfg.leader.wait_neighbours
         degree = int(np.count_nonzero(view.owner == self.leader))
-        share = min(1.0, max(0.0, (degree - 1) / (k - 1)))
-        if self.leader_wait == "depth":
-            depth = int(self.tail[self.leader])
-            if self.wait_depth is None and depth > 0:
-                # The depth it first hears of in travel, with two hops to spare: what a compact swarm
-                # spans (one hop to spare made N = 20 wait so often under bursty loss that one of six
-                # seeds never arrived in 6,000 s; an explicit wait_depth overrides it).
-                self.wait_depth = depth + WAIT_DEPTH_SPARE
-            if self.wait_depth is not None and depth > self.wait_depth:
-                # The swarm has stretched: slow down, and wait once it is two hops deeper than that.
-                share *= max(0.0, 1.0 - (depth - self.wait_depth) / 2.0)
-        f_g[self.leader] *= share
+        return min(1.0, max(0.0, (degree - 1) / (k - 1)))
+
+    def _depth_share(self) -> float:
+        depth = int(self.tail[self.leader])
+        if self.wait_depth is None and depth > 0:
+            # The depth it first hears of in travel, with two hops to spare: what a compact swarm
+            # spans (one hop to spare made N = 20 wait so often under bursty loss that one of six
+            # seeds never arrived in 6,000 s; an explicit wait_depth overrides it).
+            self.wait_depth = depth + WAIT_DEPTH_SPARE
+        if self.wait_depth is not None and depth > self.wait_depth:
+            # The swarm has stretched: slow down, and wait once it is two hops deeper than that.
+            return max(0.0, 1.0 - (depth - self.wait_depth) / 2.0)
+        return 1.0
+
+    def _stretch_share(self, view: TableView) -> float:
+        # The longest link between any robot and the hierarchy ahead of it, as the tails of
+        # protocol.hierarchy report it: full guidance while it is short of stretch_slow_fraction Rc,
+        # none from stretch_stop_fraction Rc on (and none with an empty table), linear between.
+        lc, rc = self.cfg.leader, self.cfg.radio.range_m
+        if not (view.owner == self.leader).any():
+            return 0.0
+        lo, hi = lc.stretch_slow_fraction * rc, lc.stretch_stop_fraction * rc
+        return min(1.0, max(0.0, (hi - float(self.stretch[self.leader])) / (hi - lo)))
 
     def _lost_guidance(self, believed: FloatArray, view: TableView, f_g: FloatArray, f_rs: FloatArray,
                        f_t: FloatArray, travelling: BoolArray) -> None:
