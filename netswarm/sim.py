@@ -168,6 +168,7 @@ class _Run:
                 self.controller = RoleController(scenario, self.path, self.hop)
         self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
         self.dead_reckoning = scenario.motion.neighbour_estimate is NeighbourEstimate.DEAD_RECKONING
+        self.stretch_paced = lc.leader_wait in ("stretch", "depth_stretch")
         self.travelling = False  # the swarm's travel clock has started (some robot travels)
         self.started = np.zeros(n, dtype=bool)  # which robots travel
         self.all_started_s = float("nan")
@@ -342,7 +343,8 @@ class _Run:
         # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
         seen = view.dead_reckoned(now) if self.dead_reckoning else view
         if self.hierarchy is not None:
-            self.hierarchy.update(seen, now, believed)
+            # Stretches cost a distance per table row: worked out only where the leader paces by them.
+            self.hierarchy.update(seen, now, believed if self.stretch_paced else None)
         walkers = self._elect(now, view, believed) if self.avoid is not None else None
         out = self.controller.step(believed, seen, travelling=self.started, active=world.alive)
         if self.avoid is not None and walkers is not None:

@@ -274,12 +274,9 @@ def _round_only(shape: Shape) -> bool:
     return isinstance(shape, Cylinder) and bool(np.isinf(shape.z_min_m) and np.isinf(shape.z_max_m))
 
 
-def _walk_plane(shape: Shape, s: FloatArray, n: FloatArray, horizontal: bool) -> FloatArray:
-    """The following plane's "up": :func:`_plane_normal`, or horizontal for a 2-D swarm, under
-    ``follow_plane = "horizontal"`` and round an unbounded cylinder (:func:`_round_only`)."""
-    if horizontal or _round_only(shape):
-        return _Z.copy()
-    return _plane_normal(s, n)
+def _level(shape: Shape, params: BoundaryParams) -> bool:
+    """A horizontal walk: a 2-D swarm, ``follow_plane = "horizontal"``, or round an unbounded cylinder."""
+    return params.horizontal or _round_only(shape)
 
 
 def _follow_direction(st: Following, pos: FloatArray, dist_m: float, normal: FloatArray,
@@ -352,7 +349,8 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         s = _unit(goal - anchor)
         if not s.any():
             s = _unit(goal - pos)
-        m = _walk_plane(obstacles.shapes[k], s, n_k, params.horizontal)
+        level = _level(obstacles.shapes[k], params)
+        m = _Z.copy() if level else _plane_normal(s, n_k)
         if params.hand_rule is HandRule.SHORTER:
             # The side whose tangent turns less from the travel direction; left on a tie.
             hand = 1 if float(np.cross(m, n_k) @ s) >= 0.0 else -1
@@ -361,7 +359,6 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         loop_point = pos + (params.standoff - d_k) * n_k
         # A horizontal walk in 3-D keeps U's altitude: the plane through P_i would pull the robot to P_i's
         # altitude, where a climbing or descending segment may never be met.
-        level = params.horizontal or _round_only(obstacles.shapes[k])
         origin = pos.copy() if level and not params.planar else anchor.copy()
         st = Following(int(k), hand, pos.copy(), loop_point, anchor.copy(), m, next_index,
                        _progress_on(anchor, goal, pos), False, pos.copy(), s, origin, s, next_index,
@@ -445,7 +442,7 @@ def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatA
     """
     m = st.plane_normal
     move = pos - st.previous
-    reach = np.inf if params.horizontal or _round_only(shape) else params.standoff
+    reach = np.inf if _level(shape, params) else params.standoff
     found: list[tuple[float, int, FloatArray]] = []
     for c in range(starts.shape[0]):
         seg = ends[c] - starts[c]
@@ -517,6 +514,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         return BoundaryStep(FREE, None, rejoin[0], BoundaryEvent.RESUME, rejoin[1])
 
     event: BoundaryEvent | None = None
+    shape = obstacles.shapes[state.obstacle]
     target, progress, left = state.target, state.hit_progress_m, state.left_hit
     u, back = state.hit_point, state.loop_point
     if not left:
@@ -528,7 +526,6 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         # standoff from the obstacle (issue #13: waypoints 1.8 km away were skipped). It only means V was
         # missed; walk round again.
         left = False
-        shape = obstacles.shapes[state.obstacle]
         if not params.planar and not _blocked(shape, wp[target], wp[target], params.standoff,
                                               target == wp.shape[0] - 1):
             event = BoundaryEvent.LOOP
@@ -538,10 +535,9 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
             event = BoundaryEvent.SKIP
         else:
             event = BoundaryEvent.UNREACHABLE
-    dist, normal = obstacles.shapes[state.obstacle].query(pos)
+    dist, normal = shape.query(pos)
     plane, origin = state.plane_normal, state.plane_origin
-    shape = obstacles.shapes[state.obstacle]
-    if event in (BoundaryEvent.SKIP, BoundaryEvent.LOOP) and not (params.horizontal or _round_only(shape)):
+    if event in (BoundaryEvent.SKIP, BoundaryEvent.LOOP) and not _level(shape, params):
         # 3-D: the walk went round its plane without meeting V. Turn the plane to contain the line to
         # rejoin, as at a hit: P_i P_{i+2} under the segment rule; under the path rule the leg that
         # leaves the obstacle (into the first reachable waypoint) — the plane of the leg into P_{i+1}
@@ -549,7 +545,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         if params.rejoin is RejoinRule.SEGMENT:
             start, end = state.anchor, wp[target]
         else:
-            f = _first_reachable(obstacles.shapes[state.obstacle], wp, target, params)
+            f = _first_reachable(shape, wp, target, params)
             start, end = (state.anchor if f == state.first_target else wp[f - 1]), wp[f]
         plane, origin = _plane_normal(_unit(end - start), normal[0]), start.copy()
     state = replace(state, plane_normal=plane, plane_origin=origin)

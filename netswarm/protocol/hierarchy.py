@@ -50,12 +50,17 @@ BoolArray = NDArray[np.bool_]
 _NONE = np.iinfo(np.int64).max
 
 
+def _behind(owner: IntArray, nbr_hop: IntArray, own_hop: IntArray) -> BoolArray:
+    """Rows from neighbours behind their owner in the hierarchy: both indexed, the neighbour's larger."""
+    mine = own_hop[owner]
+    return (mine != NO_HOP) & (nbr_hop != NO_HOP) & (nbr_hop > mine)
+
+
 def tail_hops(owner: IntArray, nbr_hop: IntArray, nbr_tail: IntArray, own_hop: IntArray) -> IntArray:
     """Each robot's tail: the largest of its own index and the tails its table rows advertise from
     neighbours whose index is larger than its own (the robots behind it). ``NO_HOP`` robots have none."""
     tail = own_hop.copy()
-    mine = own_hop[owner]
-    behind = (mine != NO_HOP) & (nbr_hop != NO_HOP) & (nbr_hop > mine)
+    behind = _behind(owner, nbr_hop, own_hop)
     np.maximum.at(tail, owner[behind], nbr_tail[behind])
     return tail
 
@@ -141,7 +146,8 @@ class HopIndexProtocol:
         self.state = RobustHopState.empty(n_robots)
 
     def update(self, view: TableView, now_s: float, believed: FloatArray | None = None) -> None:
-        """One round: the leader advances its epoch; every follower re-derives its index from its table."""
+        """One round: the leader advances its epoch; every follower re-derives its index from its table,
+        its tail and — given its own ``believed`` position — its stretch (without it, stretches stay 0)."""
         if self.rule is HopRule.PAPER:
             self.hop[:] = paper_hop_indices(view.owner, view.hop_index, self.n, self.leader)
         else:
@@ -169,8 +175,7 @@ def tail_stretch(owner: IntArray, nbr_hop: IntArray, nbr_stretch: FloatArray, ow
     its table rows advertise from neighbours behind it (larger index), as :func:`tail_hops` does for
     hops. ``NO_HOP`` robots have none (0)."""
     stretch = np.where(own_hop != NO_HOP, link_m, 0.0)
-    mine = own_hop[owner]
-    behind = (mine != NO_HOP) & (nbr_hop != NO_HOP) & (nbr_hop > mine)
+    behind = _behind(owner, nbr_hop, own_hop)
     np.maximum.at(stretch, owner[behind], nbr_stretch[behind])
     return stretch
 
