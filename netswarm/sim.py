@@ -15,6 +15,7 @@ Data flows one way — scenario -> world + radio -> protocol -> control -> world
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,7 +53,7 @@ from netswarm.world.faults import clock_periods, fail_robots, gps_offsets
 from netswarm.world.kinematics import integrate_motion
 from netswarm.world.state import WorldState
 
-__all__ = ["RunResult", "run"]
+__all__ = ["RunResult", "SwarmRun", "describe", "run"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -82,8 +83,9 @@ class RunResult:
     events: tuple[tuple[float, str, dict[str, Any]], ...] = field(default=(), repr=False)
 
 
-class _Run:
-    """Mutable state of one run; built and driven by :func:`run`."""
+class SwarmRun:
+    """Mutable state of one run and its event loop; driven by :func:`run` to the end, or event by event by
+    :class:`netswarm.simulation.Simulation`. Not a public API: its attributes change with the code."""
 
     def __init__(self, scenario: Scenario, seed: int, recorder: Recorder,
                  progress: ProgressFn | None) -> None:
@@ -212,6 +214,33 @@ class _Run:
                 rng=streams.generator("hello", i), make_hello=self.make_hello,
                 transmit=self.medium.transmit, is_alive=self.is_alive, phase_s=phase_s))
         self.env.process(integrate_motion(self.env, scenario.motion.control_period_s, self.step))
+        self.events_processed = 0
+        self.wall_s = 0.0  # time spent processing events
+        self.last_step_s = 0.0
+        # The pair radius lets a log reader rebuild the medium's candidate pairs (closest approach).
+        recorder.on_run_event(0.0, "start", {"seed": seed, "scenario": scenario.name,
+                                             "pair_radius_m": self.medium.range_m + self.medium.margin_m})
+
+    # ------------------------------------------------------------------------------- the event loop
+    def peek(self) -> float:
+        """When the next event happens (infinity once the run is over)."""
+        return float(self.env.peek())
+
+    def process_until(self, until_s: float = math.inf, max_events: int | None = None) -> None:
+        """Process the events due before ``until_s`` (at most ``max_events`` of them), in SimPy's order.
+
+        A loop of :meth:`simpy.Environment.step` rather than ``env.run(until=...)``, which would schedule
+        an event of its own: the run's events are the same however it is driven."""
+        env = self.env
+        t0 = time.perf_counter()
+        left = math.inf if max_events is None else max_events
+        try:
+            while left > 0 and env.peek() < until_s:
+                env.step()
+                self.events_processed += 1
+                left -= 1
+        finally:
+            self.wall_s += time.perf_counter() - t0
 
     # ------------------------------------------------------------------------------- robot side
     def is_alive(self, robot: int) -> bool:
@@ -325,6 +354,7 @@ class _Run:
     def step(self, now: float) -> bool:
         sc, world = self.sc, self.world
         self._step_count += 1
+        self.last_step_s = now
         world.advance(now)
         added = self.tables.flush()
         if self.n_failed:
@@ -448,48 +478,46 @@ class _Run:
                                           "rule": str(self.sc.run.start)})
 
     # ------------------------------------------------------------------------------- results
-    def finish(self, wall_s: float) -> RunResult:
+    def metrics_so_far(self, counters: ChannelCounters) -> RunMetrics:
+        """The run's metrics as of its last control step (the same folding at the end and mid-run)."""
         world = self.world
         alive = world.alive
         pairs = self.medium.pairs
         assert pairs is not None
         src, dst, _ = pairs.true_pairs(self.sc.radio.range_m)
-        ctr = self.medium.settle()
-        metrics = fold_run(
+        return fold_run(
             self.metrics, n_robots=self.n, path=self.path, range_m=self.sc.radio.range_m,
             init_time_s=self.travel_start_s, init_biconnected=self.init_biconnected, alive=alive,
             src=src, dst=dst, true_pos=world.pos, start_pos=self.start_pos, odometer_m=world.odometer_m,
             arrival_s=self.arrival_s,
-            counters=ctr,
+            counters=counters,
             # The last control step, not env.now: HELLO processes wake once more before they stop.
-            sim_time_s=self.end_s, timed_out=self.timed_out,
+            sim_time_s=self.end_s if self.done else self.last_step_s, timed_out=self.timed_out,
             strategy=str(self.sc.leader.strategy), leader_id=self.leader,
             start_skew_s=self.all_started_s - self.travel_start_s,
             **(self.hop_metrics.finish() if self.hop_metrics is not None else {}),
             **(self.obstacle_metrics.finish() if self.obstacle_metrics is not None else {}),
         )
+
+    def finish(self) -> RunResult:
+        """The result, once the event queue has run dry; reports the run's end to the recorder."""
+        assert self.done and self.peek() == math.inf, "finish() before the run is over"
+        ctr = self.medium.settle()
+        metrics = self.metrics_so_far(ctr)
         self.rec.on_run_event(self.end_s, "end", metrics.as_dict())
-        return RunResult(self.sc, self.seed, metrics, ctr, wall_s, _events(self.env),
-                         world.pos.copy(), self.arrival_s.copy(), events=tuple(self.protocol_events))
-
-
-def _events(env: simpy.Environment) -> int:
-    # SimPy numbers every scheduled event from an itertools.count; its next value is the total so far.
-    return int(next(env._eid))
+        return RunResult(self.sc, self.seed, metrics, ctr, self.wall_s, self.events_processed,
+                         self.world.pos.copy(), self.arrival_s.copy(), events=tuple(self.protocol_events))
 
 
 def run(scenario: Scenario, seed: int | None = None, *, recorder: Recorder | None = None,
         progress: ProgressFn | None = None) -> RunResult:
     """Simulate ``scenario`` with ``seed`` (default: the scenario's own) and return its metrics."""
     s = scenario.seed if seed is None else seed
-    rec = recorder if recorder is not None else NullRecorder()
     t0 = time.perf_counter()
-    r = _Run(scenario, s, rec, progress)
-    # The pair radius lets a log reader rebuild the medium's candidate pairs (closest approach).
-    rec.on_run_event(0.0, "start", {"seed": s, "scenario": scenario.name,
-                                    "pair_radius_m": r.medium.range_m + r.medium.margin_m})
-    r.env.run()
-    return r.finish(time.perf_counter() - t0)
+    r = SwarmRun(scenario, s, recorder if recorder is not None else NullRecorder(), progress)
+    r.wall_s = time.perf_counter() - t0  # building the run counts, as it always has
+    r.process_until()
+    return r.finish()
 
 
 def describe(result: RunResult) -> dict[str, Any]:

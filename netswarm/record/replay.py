@@ -405,7 +405,7 @@ def metrics_from_log(path: Path) -> LogMetrics:
 def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ctr: ChannelCounters,
             last: _State, pairs: Any, start_pos: FloatArray, travel_start_s: float, init_bic: bool,
             arrival_s: FloatArray, extra: dict[str, Any]) -> RunMetrics:
-    """The same folding as ``netswarm.sim._Run.finish``, from the last logged step."""
+    """The same folding as ``netswarm.sim.SwarmRun.metrics_so_far``, from the last logged step."""
     rows = last.rows
     alive = rows["alive"].astype(bool)
     src, dst, _ = pairs.true_pairs(sc.radio.range_m)
