@@ -31,6 +31,7 @@ from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.control.obstacle_motion import ObstacleMotion
+from netswarm.fingerprint import code_fingerprint
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator
@@ -79,6 +80,8 @@ class RunResult:
     final_positions: np.ndarray = field(repr=False)
     arrival_times_s: np.ndarray = field(repr=False)
     version: str = __version__
+    # Which simulator code made it (netswarm.fingerprint): results of other code are not mixed in.
+    code: str = field(default_factory=code_fingerprint)
     # Protocol events (travel start, claims, releases, walks, failures): (t_s, kind, data), in order.
     events: tuple[tuple[float, str, dict[str, Any]], ...] = field(default=(), repr=False)
 
@@ -526,6 +529,7 @@ def describe(result: RunResult) -> dict[str, Any]:
         "scenario": result.scenario.name,
         "seed": result.seed,
         "version": result.version,
+        "code": result.code,
         "wall_time_s": result.wall_time_s,
         "events_processed": result.events_processed,
         "metrics": result.metrics.as_dict(),

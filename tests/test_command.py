@@ -13,6 +13,7 @@ from netswarm.cli import EXIT_BAD_INPUT, main
 from netswarm.experiments.runner import run_one
 from netswarm.experiments.store import Store, metric_columns
 from netswarm.experiments.sweep import expand, load_sweep
+from netswarm.fingerprint import code_fingerprint
 from tests.sweeps import TINY, make_sweep
 
 
@@ -122,3 +123,55 @@ def test_cli_reuse_copies_runs_with_the_same_scenario_and_seed_from_another_stor
         assert row["params"] == {"faults.gps": {"kind": "none"}}
     assert main(["sweep", str(b), "--store", str(store_b), "--reuse", str(tmp_path / "no.sqlite")]) == 2
     assert "--reuse: " in capsys.readouterr().err
+
+
+def test_cli_refuses_a_store_with_runs_of_other_code_unless_told_to_keep_or_rerun_them(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "o.toml"
+    f.write_text('name = "o"\nseeds = 2\n[scenario]\nswarm.n_robots = 3\npath.length_m = 1000.0\n'
+                 'run.max_time_s = 300.0\n', encoding="utf-8")
+    store = tmp_path / "o.sqlite"
+    specs = expand(load_sweep(f))
+    with Store(store) as s:
+        for spec in specs:
+            rec = run_one(spec.scenario, spec.seed)
+            if spec.seed == 1:
+                rec = {**rec, "code": "netswarm 0.0.9 src 0123456789ab"}  # as an older checkout made it
+            s.put_result(spec, rec)
+    assert main(["sweep", str(f), "--store", str(store)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.startswith("netswarm: error: --store: 1 finished runs of this sweep in")
+    assert "(1 by netswarm 0.0.9 src 0123456789ab; this is netswarm " in err and err.count("\n") == 1
+    # keep: nothing runs, the old row stays.
+    assert main(["sweep", str(f), "--store", str(store), "--other-code", "keep"]) == 0
+    assert "1 finished runs made by other code, kept as done" in capsys.readouterr().err
+    with Store(store) as s:
+        assert sorted(s.finished_codes().values()) == sorted([code_fingerprint(),
+                                                              "netswarm 0.0.9 src 0123456789ab"])
+    # rerun: the old row is replaced by this code's run of the same scenario and seed.
+    assert main(["sweep", str(f), "--store", str(store), "--other-code", "rerun", "--workers", "1"]) == 0
+    assert "to be run again, their rows replaced" in capsys.readouterr().err
+    with Store(store) as s:
+        assert set(s.finished_codes().values()) == {code_fingerprint()}
+        assert len(s.rows(sweep="o")) == 2
+    assert main(["sweep", str(f), "--store", str(store)]) == 0  # now every row is this code's
+
+
+def test_cli_reuse_skips_rows_of_other_code_and_says_how_many(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    body = 'seeds = 2\n[scenario]\nswarm.n_robots = 3\npath.length_m = 1000.0\nrun.max_time_s = 300.0\n'
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text(f'name = "a"\n{body}', encoding="utf-8")
+    b.write_text(f'name = "b"\n{body}', encoding="utf-8")
+    store_a, store_b = tmp_path / "a.sqlite", tmp_path / "b.sqlite"
+    with Store(store_a) as s:
+        for spec in expand(load_sweep(a)):
+            rec = run_one(spec.scenario, spec.seed)
+            s.put_result(spec, {**rec, "code": None} if spec.seed == 2 else rec)  # seed 2: pre-fingerprint
+    assert main(["sweep", str(b), "--store", str(store_b), "--reuse", str(store_a), "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "1 runs copied" in err and "1 matching rows skipped: made by other code" in err
+    with Store(store_b) as s:
+        rows = {r["seed"]: r for r in s.rows(sweep="b")}
+    assert "reused_from" in rows[1]["extra"] and "reused_from" not in rows[2]["extra"]
+    assert rows[2]["code"] == code_fingerprint()

@@ -26,6 +26,7 @@ from netswarm.config import parse_scenario
 from netswarm.experiments.runner import LOCAL_SCHEDULER, execute, run_one, submission_order
 from netswarm.experiments.store import Store, metric_columns
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep
+from netswarm.fingerprint import code_fingerprint
 from netswarm.sim import run
 from tests.sweeps import TINY, make_sweep
 
@@ -46,10 +47,11 @@ def test_a_resumed_sweep_fills_every_points_earliest_missing_seeds_first() -> No
 
 
 # --------------------------------------------------------------------------------------------- run_one
-def test_run_one_returns_every_metric_wall_time_events_and_version() -> None:
+def test_run_one_returns_every_metric_wall_time_events_version_and_code() -> None:
     spec = expand(make_sweep(seeds=[5]))[0]
     rec = run_one(spec.scenario, 5)
-    assert set(metric_columns()) | {"wall_time_s", "events", "version"} == set(rec)
+    assert set(metric_columns()) | {"wall_time_s", "events", "version", "code"} == set(rec)
+    assert rec["code"] == code_fingerprint()
     ref = run(parse_scenario(TINY), 5)
     assert {k: rec[k] for k in metric_columns()} == pytest.approx(ref.metrics.as_dict(), nan_ok=True)
     assert rec["events"] == ref.events_processed and rec["wall_time_s"] > 0

@@ -15,6 +15,12 @@ rows no longer match; the sweep says how many such stale rows of its name the st
 OTHER with the same scenario and seed (:func:`~netswarm.experiments.sweep.run_fingerprint`): runs are
 deterministic, so it is the same run, provided OTHER was made by the same simulator code.
 
+Results of different code are never mixed silently. Every row records the fingerprint of the code that
+ran it (:mod:`netswarm.fingerprint`). A store holding finished runs of this sweep made by other code is
+refused (one line naming how many), unless ``--other-code keep`` (count them as done: the results mix
+two simulators, knowingly) or ``--other-code rerun`` (run them again and replace their rows). ``--reuse``
+skips rows of other code, and says how many, unless ``--other-code keep``.
+
 ``netswarm sweep [SWEEP.toml] --export FILE.csv [--store PATH]`` runs nothing: it writes the store (that
 sweep's rows, or every row without a sweep file) as a flat CSV, one line per run.
 """
@@ -38,6 +44,7 @@ from netswarm.config import ScenarioError
 from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
 from netswarm.experiments.store import Store, StoreError, export_csv
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
+from netswarm.fingerprint import code_fingerprint
 from netswarm.outputs import check_output_dir, check_output_file
 
 __all__ = ["add_arguments", "check_scheduler", "sweep_command"]
@@ -57,6 +64,8 @@ _SUMMARY_METRICS = [
 ]
 _MAX_POINT_ROWS = 40
 
+OTHER_CODE = ("refuse", "keep", "rerun")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``sweep`` subcommand's arguments."""
@@ -71,6 +80,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reuse", type=Path, action="append", default=[], metavar="STORE",
                    help="copy a finished row of STORE (repeatable) for any run with the same scenario and "
                         "seed instead of simulating it; only for stores made by the same code")
+    p.add_argument("--other-code", choices=OTHER_CODE, default="refuse",
+                   help="finished rows made by other simulator code: refuse the store (default), keep "
+                        "them as done, or rerun them and replace their rows")
     p.add_argument("--prune", action="store_true",
                    help="first delete this sweep's rows that the file no longer produces (stale rows)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
@@ -129,6 +141,7 @@ def _run(args: argparse.Namespace) -> int:
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
     keys = {s.key for s in specs}
     already = 0
+    rerun: set[str] = set()
     if args.store is None and not store_path.parent.is_dir():
         # The default place, out/, is created (one level, by Store) like run's --out; a given --store's
         # parent never is (checked here, before the store or the cluster is touched).
@@ -142,6 +155,11 @@ def _run(args: argparse.Namespace) -> int:
                 if gone and not args.quiet:
                     print(f"{sweep.name}: pruned {gone} stale rows", file=sys.stderr)
             already = len(peek.finished_keys() & keys)
+            rerun = _other_code(peek.finished_codes(), keys, args, store_path, sweep.name)
+            if args.other_code == "rerun":
+                already -= len(rerun)
+            else:
+                rerun = set()
             stale = sum(1 for k in peek.statuses(sweep.name) if k not in keys)
             if stale and not args.quiet:
                 print(f"{sweep.name}: {stale} rows of this sweep in {store_path} are not runs of this file "
@@ -152,11 +170,14 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.reuse and already < len(specs):
         with Store(store_path) as store:
-            copied = _reuse(specs, store, args.reuse)
+            copied, skipped = _reuse(specs, store, args.reuse, keep_other_code=args.other_code == "keep")
         already += copied
         if not args.quiet:
             print(f"{sweep.name}: {copied} runs copied from {', '.join(map(str, args.reuse))}",
                   file=sys.stderr)
+            if skipped:
+                print(f"{sweep.name}: {skipped} matching rows skipped: made by other code "
+                      "(--other-code keep copies them)", file=sys.stderr)
     with contextlib.ExitStack() as stack:
         client = None
         if already < len(specs):
@@ -174,7 +195,7 @@ def _run(args: argparse.Namespace) -> int:
         progress = _Progress(sweep.name, len(specs), already, not args.quiet and sys.stderr.isatty())
         try:
             with progress:
-                report = execute(specs, store, client=client, on_result=progress.advance)
+                report = execute(specs, store, client=client, on_result=progress.advance, rerun=rerun)
         except KeyboardInterrupt:
             print(f"netswarm: interrupted after {progress.done_now} runs; every finished run is kept in "
                   f"{store_path} (run the sweep again to continue)", file=sys.stderr)
@@ -184,24 +205,60 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _reuse(specs: list[RunSpec], store: Store, others: list[Path]) -> int:
+def _code_label(code: str | None) -> str:
+    return code if code is not None else "code from before fingerprints"
+
+
+def _other_code(codes: dict[str, str | None], keys: set[str], args: argparse.Namespace, store_path: Path,
+                name: str) -> set[str]:
+    """The keys of this sweep's finished rows made by other code; refuses the store unless
+    ``--other-code`` says what to do with them."""
+    mine = code_fingerprint()
+    other = {k for k in keys if k in codes and codes[k] != mine}
+    if not other:
+        return other
+    by_code: dict[str | None, int] = defaultdict(int)
+    for k in other:
+        by_code[codes[k]] += 1
+    top, count = max(by_code.items(), key=lambda kv: (kv[1], str(kv[0])))
+    more = f" and {len(other) - count} by {len(by_code) - 1} other versions" if len(by_code) > 1 else ""
+    if args.other_code == "refuse":
+        raise StoreError(
+            f"--store: {len(other)} finished runs of this sweep in {store_path} were made by other code "
+            f"({count} by {_code_label(top)}{more}; this is {mine}); --other-code keep counts them as done "
+            "(mixing results of two simulators), --other-code rerun runs them again")
+    if not args.quiet:
+        what = "kept as done" if args.other_code == "keep" else "to be run again, their rows replaced"
+        print(f"{name}: {len(other)} finished runs made by other code, {what} (--other-code "
+              f"{args.other_code})", file=sys.stderr)
+    return other
+
+
+def _reuse(specs: list[RunSpec], store: Store, others: list[Path], *,
+           keep_other_code: bool = False) -> tuple[int, int]:
     """Copy into ``store`` every run of ``specs`` it lacks that another store holds as finished under the
-    same fingerprint (scenario and seed); the copy's ``extra`` names the row it came from."""
+    same fingerprint (scenario and seed) and made by this code (any code with ``keep_other_code``); the
+    copy's ``extra`` names the row it came from. Returns (copied, skipped as other code)."""
     done = store.finished_keys()
     wanted = {run_fingerprint(s.scenario): s for s in specs if s.key not in done}
-    copied = 0
+    mine = code_fingerprint()
+    copied = skipped = 0
     for path in others:
         with Store(path) as other:
             for row in other.rows(status="finished"):
-                spec = wanted.pop(run_fingerprint(row["scenario"]), None)
-                if spec is None:
+                fp = run_fingerprint(row["scenario"])
+                if fp not in wanted:
                     continue
+                if row.get("code") != mine and not keep_other_code:
+                    skipped += 1
+                    continue
+                spec = wanted.pop(fp)
                 record = {m: row[m] for m in other.metrics}
                 record.update(wall_time_s=row["wall_time_s"], events=row["events"], version=row["version"],
-                              **row["extra"], reused_from=f"{path}#{row['run_key']}")
+                              code=row.get("code"), **row["extra"], reused_from=f"{path}#{row['run_key']}")
                 store.put_result(spec, record)
                 copied += 1
-    return copied
+    return copied, skipped
 
 
 class _Progress:

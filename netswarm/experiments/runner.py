@@ -74,9 +74,11 @@ def run_one(spec: RunSpec | Mapping[str, Any], seed: int | None = None) -> dict[
 
 
 def result_record(result: RunResult) -> dict[str, Any]:
-    """A finished run as the store keeps it: every metric plus ``wall_time_s``, ``events``, ``version``."""
+    """A finished run as the store keeps it: every metric plus ``wall_time_s``, ``events``, ``version``
+    and ``code`` (the fingerprint of the code that ran it, on the worker that ran it)."""
     record = result.metrics.as_dict()
-    record.update(wall_time_s=result.wall_time_s, events=result.events_processed, version=result.version)
+    record.update(wall_time_s=result.wall_time_s, events=result.events_processed, version=result.version,
+                  code=result.code)
     return record
 
 
@@ -170,8 +172,10 @@ def _one_line(exc: BaseException) -> str:
 
 def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = None,
             scheduler: str | None = None, n_workers: int | None = None, run_fn: RunFn = run_one,
-            on_result: ResultHook | None = None) -> SweepReport:
+            on_result: ResultHook | None = None, rerun: Collection[str] = ()) -> SweepReport:
     """Run every spec the store does not hold as finished, on Dask, writing each row as it completes.
+
+    ``rerun``: run keys to run again although finished (rows made by other code), their rows replaced.
 
     Uses ``client`` if given, else connects to ``scheduler`` or starts a local cluster (closed at the end).
     ``run_fn`` must be importable by the workers (default :func:`run_one`). A run that raises is stored as
@@ -183,7 +187,8 @@ def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = N
 
     t0 = time.perf_counter()
     report = SweepReport(total=len(specs))
-    done = store.finished_keys()
+    again = set(rerun)
+    done = store.finished_keys() - again
     todo = submission_order(specs, done)
     report.skipped = report.total - len(todo)
     if not todo:
@@ -215,7 +220,7 @@ def execute(specs: Sequence[RunSpec], store: Store, *, client: Client | None = N
                         tb_mod.format_exception(type(exc), exc, exc.__traceback__)))
                 else:
                     if isinstance(result, Mapping):
-                        store.put_result(spec, result)
+                        store.put_result(spec, result, replace=spec.key in again)
                     else:  # a run function's bug, not the store's: record it like any failed run
                         status = "failed"
                         store.put_failure(spec, status, f"TypeError: run function returned "

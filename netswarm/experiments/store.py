@@ -4,7 +4,8 @@ Table ``runs``, keyed by the run key (:class:`netswarm.experiments.sweep.RunSpec
 point (``point_index``, ``point_id``, its overrides as JSON in ``params``, its whole scenario as JSON in
 ``scenario``), ``seed``, one column per :class:`netswarm.metrics.RunMetrics` field, ``status``
 (``finished``; ``failed``: the run raised, ``error`` holds one line and ``traceback`` the rest; ``died``:
-its worker died), ``wall_time_s``, ``events``, the package ``version`` that ran it, ``attempts`` and
+its worker died), ``wall_time_s``, ``events``, the package ``version`` and the ``code`` fingerprint
+(:mod:`netswarm.fingerprint`; NULL in rows from before it existed) of what ran it, ``attempts`` and
 ``finished_at`` (UTC, ISO 8601). Table ``sweeps`` remembers each sweep's definition.
 
 The file is in WAL mode with ``synchronous = FULL`` and every row is its own committed transaction, so a
@@ -54,6 +55,7 @@ _TAIL_COLUMNS: list[tuple[str, str]] = [
     ("wall_time_s", "REAL"),
     ("events", "INTEGER"),
     ("version", "TEXT"),
+    ("code", "TEXT"),
     ("attempts", "INTEGER NOT NULL DEFAULT 1"),
     ("finished_at", "TEXT"),
     ("extra", "TEXT"),
@@ -149,26 +151,27 @@ class Store:
                 "excluded.definition, runs = excluded.runs, updated_at = excluded.updated_at",
                 (name, source, json.dumps(definition, sort_keys=True), runs, _now()))
 
-    def put_result(self, spec: RunSpec, result: Mapping[str, Any]) -> None:
-        """Commit a finished run's row (a no-op if the run is already stored as finished)."""
+    def put_result(self, spec: RunSpec, result: Mapping[str, Any], *, replace: bool = False) -> None:
+        """Commit a finished run's row. A run already stored as finished keeps its row, unless ``replace``
+        (a run made again by other code: ``netswarm sweep --other-code rerun``)."""
         values: dict[str, Any] = {c: _db_value(result.get(c)) for c in self.metrics}
-        known = set(self.metrics) | {"wall_time_s", "events", "version"}
+        known = set(self.metrics) | {"wall_time_s", "events", "version", "code"}
         extra = {k: v for k, v in result.items() if k not in known}
         values.update(wall_time_s=result.get("wall_time_s"), events=result.get("events"),
-                      version=result.get("version"), error=None, traceback=None,
+                      version=result.get("version"), code=result.get("code"), error=None, traceback=None,
                       extra=json.dumps(extra, sort_keys=True, default=str) if extra else None)
-        self._upsert(spec, "finished", values)
+        self._upsert(spec, "finished", values, replace=replace)
 
     def put_failure(self, spec: RunSpec, status: str, error: str, traceback: str | None = None) -> None:
         """Commit a run that raised (``failed``) or whose worker died (``died``)."""
         if status not in ("failed", "died"):
             raise ValueError(f"status: must be 'failed' or 'died', got {status!r}")
         values: dict[str, Any] = dict.fromkeys(self.metrics)
-        values.update(wall_time_s=None, events=None, version=None, extra=None,
+        values.update(wall_time_s=None, events=None, version=None, code=None, extra=None,
                       error=" ".join(error.split()), traceback=traceback)
         self._upsert(spec, status, values)
 
-    def _upsert(self, spec: RunSpec, status: str, values: dict[str, Any]) -> None:
+    def _upsert(self, spec: RunSpec, status: str, values: dict[str, Any], *, replace: bool = False) -> None:
         row = {"run_key": spec.key, "sweep": spec.sweep, "point_index": spec.point_index,
                "point_id": spec.point_id, "seed": spec.seed,
                "params": json.dumps(spec.overrides, sort_keys=True), "status": status,
@@ -177,8 +180,8 @@ class Store:
         update = ", ".join(f"{c} = excluded.{c}" for c in cols if c != "run_key")
         # A finished row is final: a late duplicate result, or a failure report, never replaces it.
         sql = (f"INSERT INTO runs ({', '.join(cols)}) VALUES ({', '.join('?' for _ in cols)}) "
-               f"ON CONFLICT (run_key) DO UPDATE SET {update}, attempts = runs.attempts + 1 "
-               "WHERE runs.status != 'finished'")
+               f"ON CONFLICT (run_key) DO UPDATE SET {update}, attempts = runs.attempts + 1"
+               + ("" if replace else " WHERE runs.status != 'finished'"))
         with self._tx():
             self._db.execute(sql, [row[c] for c in cols])
 
@@ -198,6 +201,10 @@ class Store:
     # ------------------------------------------------------------------------------- reading
     def finished_keys(self) -> set[str]:
         return {r[0] for r in self._db.execute("SELECT run_key FROM runs WHERE status = 'finished'")}
+
+    def finished_codes(self) -> dict[str, str | None]:
+        """run key -> code fingerprint of every finished row (None: a row from before fingerprints)."""
+        return dict(self._db.execute("SELECT run_key, code FROM runs WHERE status = 'finished'").fetchall())
 
     def statuses(self, sweep: str | None = None) -> dict[str, str]:
         """run key -> status, for one sweep or all."""
@@ -303,7 +310,7 @@ def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | No
     params = sorted({k for r in rows for k in r["params"]})
     header = (["run_key", "sweep", "point_index", "point_id", "seed"] + [f"param.{k}" for k in params]
               + ["status", "error"] + metric_names
-              + ["wall_time_s", "events", "version", "attempts", "finished_at"])
+              + ["wall_time_s", "events", "version", "code", "attempts", "finished_at"])
 
     def write(fh: typing.IO[str]) -> None:
         w = csv.writer(fh)
