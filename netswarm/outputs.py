@@ -24,7 +24,7 @@ from typing import IO
 
 from netswarm.config import ScenarioError
 
-__all__ = ["check_output_dir", "check_output_file", "new_file_mode", "write_atomic"]
+__all__ = ["check_output_dir", "check_output_file", "new_file_mode", "replace_atomic", "write_atomic"]
 
 
 def _probe(directory: Path, option: str) -> None:
@@ -80,6 +80,21 @@ def write_atomic(path: Path, write: Callable[[IO[str]], None], *, newline: str |
         os.fchmod(fd, new_file_mode())
         with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as fh:
             write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def replace_atomic(path: Path, produce: Callable[[Path], None]) -> None:
+    """Have ``produce(tmp)`` write a file (e.g. a library that wants a path, such as a Parquet writer) at a
+    temporary name beside ``path``, then rename it onto ``path``: readers see the old file or the whole new
+    one, and a failure leaves no partial file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        produce(Path(tmp))
+        os.chmod(tmp, new_file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -1,9 +1,8 @@
 """The SQLite results store (netswarm.experiments.store): schema, durability, finished rows final,
-retries, the results() reader for figure scripts, schema growth, CSV export."""
+retries, the results() reader for figure scripts, schema growth."""
 
 from __future__ import annotations
 
-import csv
 import math
 import sqlite3
 import typing
@@ -12,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from netswarm.experiments.store import Store, StoreError, export_csv, metric_columns, results
+from netswarm.experiments.store import Store, StoreError, metric_columns, results
 from netswarm.experiments.sweep import RunSpec, expand, parse_sweep
 from netswarm.metrics import RunMetrics
 
@@ -134,26 +133,6 @@ def test_a_file_that_is_not_a_store_is_a_one_line_error(tmp_path: Path) -> None:
         results(tmp_path / "missing.sqlite")
     with pytest.raises(StoreError, match=r": not a file$"):
         Store(tmp_path)
-
-
-def test_export_csv_writes_one_line_per_run_with_params_flattened(tmp_path: Path) -> None:
-    specs = _specs()
-    path = tmp_path / "s.sqlite"
-    with Store(path) as store:
-        for s in specs[:-1]:
-            store.put_result(s, _result(s.seed))
-        store.put_failure(specs[-1], "failed", "RuntimeError: one line")
-    assert export_csv(path, tmp_path / "out" / "r.csv") == len(specs)
-    lines = (tmp_path / "out" / "r.csv").read_text(encoding="utf-8").splitlines()
-    assert len(lines) == 1 + len(specs)
-    with open(tmp_path / "out" / "r.csv", newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    assert {"param.swarm.n_robots", "param.radio.loss", *metric_columns()} <= set(rows[0])
-    assert "scenario" not in rows[0] and "traceback" not in rows[0]
-    assert [r["param.swarm.n_robots"] for r in rows] == ["3", "3", "3", "3", "4", "4", "4", "4"]
-    assert rows[0]["hop_settle_s"] == "" and rows[0]["timed_out"] == "True"
-    assert (rows[-1]["status"], rows[-1]["error"], rows[-1]["travel_time_s"]) == (
-        "failed", "RuntimeError: one line", "")
 
 
 def test_prune_deletes_only_this_sweeps_rows_the_file_no_longer_produces(tmp_path: Path) -> None:

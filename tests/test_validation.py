@@ -262,7 +262,8 @@ def test_run_out_may_be_one_new_directory(tmp_path: Path) -> None:
 
 
 def test_metrics_json_and_csv_export_honour_the_umask(tmp_path: Path) -> None:
-    from netswarm.experiments.store import Store, export_csv
+    from netswarm.experiments.export import export_csv
+    from netswarm.experiments.store import Store
 
     scenario = tmp_path / "s.toml"
     scenario.write_text(TINY)

@@ -13,14 +13,14 @@ sweep killed at any moment (even ``kill -9``) loses no finished run; re-running 
 row is never overwritten. Columns for metrics added to :class:`RunMetrics` later are added to old stores
 when they are opened; a result key the schema does not know goes to the ``extra`` JSON column.
 
-Figure scripts read it with :func:`results` (rows as dicts; NaN and booleans restored) or plain SQL, e.g.
+Figure scripts read it with :func:`results` (rows as dicts; NaN and booleans restored), as a pandas data
+frame (:mod:`netswarm.experiments.export`), or plain SQL, e.g.
 ``SELECT json_extract(params, '$."radio.range_m"') AS rc, avg(travel_time_s) FROM runs
 WHERE status = 'finished' GROUP BY rc``.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import sqlite3
@@ -36,7 +36,7 @@ from netswarm.metrics import RunMetrics
 if TYPE_CHECKING:
     from netswarm.experiments.sweep import RunSpec
 
-__all__ = ["STATUSES", "Store", "StoreError", "export_csv", "metric_columns", "results"]
+__all__ = ["STATUSES", "Store", "StoreError", "metric_columns", "open_existing", "results"]
 
 STATUSES = ("finished", "failed", "died")
 
@@ -265,7 +265,8 @@ class Store:
         self.close()
 
 
-def _open_existing(store: str | Path | Store) -> tuple[Store, bool]:
+def open_existing(store: str | Path | Store) -> tuple[Store, bool]:
+    """``store`` open (and whether the caller opened it, so must close it); a path must exist."""
     if isinstance(store, Store):
         return store, False
     if not Path(store).is_file():
@@ -276,50 +277,9 @@ def _open_existing(store: str | Path | Store) -> tuple[Store, bool]:
 def results(store: str | Path | Store, *, sweep: str | None = None,
             status: str | None = "finished") -> list[dict[str, Any]]:
     """The store's rows as dicts (finished runs by default; ``status=None`` for all), for figure scripts."""
-    st, owned = _open_existing(store)
+    st, owned = open_existing(store)
     try:
         return st.rows(sweep=sweep, status=status)
     finally:
         if owned:
             st.close()
-
-
-def _csv_cell(value: Any) -> Any:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return ""
-    if isinstance(value, dict | list):
-        return json.dumps(value, sort_keys=True)
-    return value
-
-
-def export_csv(store: str | Path | Store, target: str | Path, *, sweep: str | None = None) -> int:
-    """Write every run (any status) as one CSV line, overrides flattened into ``param.<key>`` columns.
-
-    Returns the number of runs written. The file is replaced atomically (its directory created as needed;
-    ``--export`` is checked first against the output rule of :mod:`netswarm.outputs`).
-    """
-    from netswarm.outputs import write_atomic
-
-    st, owned = _open_existing(store)
-    try:
-        rows = st.rows(sweep=sweep, status=None)
-        metric_names = list(st.metrics)
-    finally:
-        if owned:
-            st.close()
-    params = sorted({k for r in rows for k in r["params"]})
-    header = (["run_key", "sweep", "point_index", "point_id", "seed"] + [f"param.{k}" for k in params]
-              + ["status", "error"] + metric_names
-              + ["wall_time_s", "events", "version", "code", "attempts", "finished_at"])
-
-    def write(fh: typing.IO[str]) -> None:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for r in rows:
-            flat = {**r, **{f"param.{k}": v for k, v in r["params"].items()}}
-            w.writerow([_csv_cell(flat.get(c)) for c in header])
-
-    path = Path(target)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, write, newline="")
-    return len(rows)
