@@ -26,7 +26,7 @@ import math
 import os
 from dataclasses import dataclass
 
-from netswarm.config import Channel, PathKind, Scenario, ScenarioError, Strategy
+from netswarm.config import Channel, ConstantLatency, PathKind, Scenario, ScenarioError, Strategy
 
 __all__ = ["DEFAULT_MAX_EVENTS", "Estimate", "check_runnable", "estimate", "limits"]
 
@@ -91,9 +91,9 @@ def estimate(sc: Scenario) -> Estimate:
     ideal = sc.radio.channel is Channel.IDEAL
     hello_period = sc.motion.control_period_s if ideal else sc.radio.hello_period_s
     lat = sc.radio.latency
-    if ideal or (lat.kind == "constant" and lat.delay_s == 0.0):
+    if ideal or (isinstance(lat, ConstantLatency) and lat.delay_s == 0.0):
         per_hello = 1.0
-    elif lat.kind == "constant":
+    elif isinstance(lat, ConstantLatency):
         per_hello = 2.0
     else:
         per_hello = 1.0 + k

@@ -19,7 +19,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import BeforeValidator, Field, SerializeAsAny, ValidationError, field_validator, model_validator
 
 from netswarm.faults_config import (
     FailureConfig,
@@ -32,16 +32,20 @@ from netswarm.faults_config import (
     UniformGpsError,
 )
 from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
+from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS
 from netswarm.schema import (
     Bool,
     Float,
     Int,
     NonNegativeFloat,
+    PluginConfig,
     PositiveFloat,
     Probability,
     Seed,
     Vector3,
     _Frozen,
+    format_validation_error,
+    spelled,
 )
 
 __all__ = [
@@ -99,20 +103,20 @@ Period = Annotated[Float, Field(ge=MIN_PERIOD_S)]
 
 
 # --------------------------------------------------------------------------------------------- radio
-class NoLoss(_Frozen):
+class NoLoss(PluginConfig):
     """Every in-range packet is received."""
 
     kind: Literal["none"] = "none"
 
 
-class BernoulliLoss(_Frozen):
+class BernoulliLoss(PluginConfig):
     """Each reception is lost independently with probability ``p``."""
 
     kind: Literal["bernoulli"] = "bernoulli"
     p: Probability
 
 
-class DistanceLoss(_Frozen):
+class DistanceLoss(PluginConfig):
     """Loss grows with distance: ``p_loss(d) = loss_at_range * (d / Rc) ** exponent``."""
 
     kind: Literal["distance"] = "distance"
@@ -120,7 +124,7 @@ class DistanceLoss(_Frozen):
     loss_at_range: Probability = 0.5
 
 
-class GilbertElliottLoss(_Frozen):
+class GilbertElliottLoss(PluginConfig):
     """Bursty loss: a two-state Markov chain per directed link, stepped once per packet on that link."""
 
     kind: Literal["gilbert_elliott"] = "gilbert_elliott"
@@ -142,17 +146,26 @@ class GilbertElliottLoss(_Frozen):
         return (1.0 - pb) * self.loss_good + pb * self.loss_bad
 
 
-LossConfig = Annotated[
-    NoLoss | BernoulliLoss | DistanceLoss | GilbertElliottLoss, Field(discriminator="kind")
-]
+def _loss_model(value: Any) -> PluginConfig:
+    return LOSS_MODELS.validate(value)
 
 
-class ConstantLatency(_Frozen):
+def _latency_model(value: Any) -> PluginConfig:
+    return LATENCY_MODELS.validate(value)
+
+
+# A loss (latency) table is validated by the config model its ``kind`` names in the registry, built-in or
+# a plug-in's (netswarm.plugins), and dumped with that model's own fields (SerializeAsAny), so run keys and
+# logged scenarios carry every parameter.
+LossConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_loss_model)]
+
+
+class ConstantLatency(PluginConfig):
     kind: Literal["constant"] = "constant"
     delay_s: NonNegativeFloat = 0.0
 
 
-class UniformLatency(_Frozen):
+class UniformLatency(PluginConfig):
     kind: Literal["uniform"] = "uniform"
     low_s: NonNegativeFloat
     high_s: NonNegativeFloat
@@ -164,7 +177,7 @@ class UniformLatency(_Frozen):
         return self
 
 
-class ExponentialLatency(_Frozen):
+class ExponentialLatency(PluginConfig):
     """A fixed base delay plus an exponentially distributed queueing delay."""
 
     kind: Literal["exponential"] = "exponential"
@@ -172,9 +185,7 @@ class ExponentialLatency(_Frozen):
     mean_s: PositiveFloat
 
 
-LatencyConfig = Annotated[
-    ConstantLatency | UniformLatency | ExponentialLatency, Field(discriminator="kind")
-]
+LatencyConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_latency_model)]
 
 
 class Channel(StrEnum):
@@ -375,7 +386,7 @@ class SwarmConfig(_Frozen):
     @classmethod
     def _integer_dimensions(cls, value: Any) -> Any:
         if not isinstance(value, int) or isinstance(value, bool):
-            raise ValueError(f"must be the integer 2 or 3, not {_spelled(value)}")
+            raise ValueError(f"must be the integer 2 or 3, not {spelled(value)}")
         return value
 
 
@@ -644,46 +655,12 @@ class Scenario(_Frozen):
         return parse_scenario(data)
 
 
-def _spelled(value: Any) -> str:
-    """How a wrongly typed input reads in an error: ``the string '5'``, ``the boolean true``."""
-    if isinstance(value, bool):
-        return f"the boolean {str(value).lower()}"
-    if isinstance(value, str):
-        return f"the string {value[:40]!r}"
-    if isinstance(value, float):
-        return f"the float {value!r}"
-    if isinstance(value, int):
-        return f"the integer {value}" if abs(value) < 10**30 else "an integer of over 30 digits"
-    return f"a {type(value).__name__}"
-
-
-# Pydantic's wording for a value of the wrong type, replaced by what the field needs and what it got.
-_TYPE_RULES = {"int_type": "an integer", "int_from_float": "an integer", "float_type": "a number",
-               "bool_type": "true or false", "string_type": "a string"}
-
-
-def _format_error(err: ValidationError) -> str:
-    first = err.errors()[0]
-    loc = ".".join(str(part) for part in first["loc"])
-    msg = first["msg"]
-    if first["type"] in _TYPE_RULES:
-        return f"{loc or '<scenario>'}: must be {_TYPE_RULES[first['type']]}, not {_spelled(first['input'])}"
-    if msg.startswith("Value error, "):
-        msg = msg.removeprefix("Value error, ")
-        # A model validator names the field itself ("field: rule"); prefix the enclosing table.
-        if ":" in msg.split(" ")[0]:
-            return f"{loc + '.' if loc else ''}{msg}"
-    if first["type"] == "extra_forbidden":
-        msg = "unknown key"
-    return f"{loc or '<scenario>'}: {msg}"
-
-
 def parse_scenario(data: dict[str, Any]) -> Scenario:
     """Validate a plain mapping into a :class:`Scenario`, raising a one-line :class:`ScenarioError`."""
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(_format_error(err)) from None
+        raise ScenarioError(format_validation_error(err)) from None
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:

@@ -8,7 +8,8 @@ package's own source files — and the sweep refuses rows whose fingerprint diff
 
 The hash covers every ``.py`` file of the ``netswarm`` package, by relative path and content, so an edit
 anywhere in the simulator (a comment included: cheap to be strict, costly to be wrong) gives a new
-fingerprint, and two checkouts of the same commit give the same one wherever they are installed.
+fingerprint, and two checkouts of the same commit give the same one wherever they are installed. The
+installed plug-in distributions (:mod:`netswarm.plugins`), by name and version, follow it.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import hashlib
 from pathlib import Path
 
 from netswarm import __version__
+from netswarm.plugins import installed_plugins
 
 __all__ = ["code_fingerprint", "source_digest"]
 
@@ -37,5 +39,8 @@ def source_digest(root: Path = PACKAGE_ROOT, length: int = 12) -> str:
 
 @functools.cache
 def code_fingerprint() -> str:
-    """``netswarm <version> src <digest>`` for the code this process runs (computed once)."""
-    return f"netswarm {__version__} src {source_digest()}"
+    """``netswarm <version> src <digest>`` for the code this process runs, followed by
+    ``; plugins <dist> <version>, ...`` when plug-in distributions are installed (computed once)."""
+    plugins = installed_plugins()
+    tail = f"; plugins {', '.join(plugins)}" if plugins else ""
+    return f"netswarm {__version__} src {source_digest()}{tail}"

@@ -259,6 +259,6 @@ def test_build_loss_chain_refuses_a_model_it_cannot_build_instead_of_dropping_it
     class Unknown:  # e.g. a loss config from a plug-in the chain does not know
         kind = "shadowing"
 
-    with pytest.raises(ValueError, match=r"radio\.loss\.1\.kind: unknown model"):
+    with pytest.raises(ValueError, match=r"radio\.loss\.1\.kind: unknown loss model .shadowing."):
         build_loss_chain((BernoulliLoss(p=0.1), Unknown()), n_robots=3, range_m=100.0,  # type: ignore[arg-type]
                          rng_for=_rngs(2))

@@ -43,7 +43,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from netswarm.config import Scenario, ScenarioError, load_scenario, parse_scenario, read_toml
-from netswarm.schema import SEED_MAX
+from netswarm.schema import SEED_MAX, PluginConfig
 
 __all__ = [
     "MAX_RUNS",
@@ -140,8 +140,8 @@ def _is_section(path: Sequence[str]) -> bool:
     """Whether ``path`` names a fixed sub-table of the scenario (``radio``, ``run``...), not a value.
 
     An explicit point may write ``radio.range_m = 350`` unquoted, which TOML turns into a ``radio`` table;
-    such tables are entered. A table at a field whose type is a union (``radio.latency``, selected by its
-    ``kind``) is a value and replaces the base's table as a whole.
+    such tables are entered. A table at a field selected by its ``kind`` (``radio.latency``: a
+    :class:`~netswarm.schema.PluginConfig`, or a union) is a value and replaces the base's table as a whole.
     """
     model: Any = Scenario
     for key in path:
@@ -151,7 +151,7 @@ def _is_section(path: Sequence[str]) -> bool:
         if info is None:
             return False
         model = info.annotation
-    return isinstance(model, type) and issubclass(model, BaseModel)
+    return isinstance(model, type) and issubclass(model, BaseModel) and not issubclass(model, PluginConfig)
 
 
 def _flatten_point(table: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> dict[str, Any]:

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import ConstantLatency, ExponentialLatency, LatencyConfig, UniformLatency
+from netswarm.plugins import LATENCY_MODELS, LatencyContext, Plugin
 
 __all__ = ["ConstantDelay", "DelayModel", "ExponentialDelay", "UniformDelay", "build_delay_model"]
 
@@ -57,10 +58,22 @@ class ExponentialDelay:
 
 
 def build_delay_model(cfg: LatencyConfig, rng: np.random.Generator) -> DelayModel:
-    if isinstance(cfg, ConstantLatency):
-        return ConstantDelay(cfg.delay_s)
-    if isinstance(cfg, UniformLatency):
-        return UniformDelay(cfg.low_s, cfg.high_s, rng)
-    if isinstance(cfg, ExponentialLatency):
-        return ExponentialDelay(cfg.base_s, cfg.mean_s, rng)
-    raise ValueError(f"radio.latency.kind: unknown model {cfg!r}")
+    """The delay model of ``cfg`` through the latency registry (built-ins and plug-ins alike)."""
+    kind = getattr(cfg, "kind", None)
+    try:
+        plugin = LATENCY_MODELS.get(kind) if isinstance(kind, str) else None
+    except ValueError as err:
+        raise ValueError(f"radio.latency.kind: {err}") from None
+    if plugin is None or not isinstance(cfg, plugin.config):
+        raise ValueError(f"radio.latency.kind: unknown model {cfg!r}")
+    model: DelayModel = plugin.build(cfg, LatencyContext(rng))
+    return model
+
+
+# The built-in models, registered as a plug-in's would be (netswarm.plugins).
+LATENCY_MODELS.register(Plugin(ConstantLatency, lambda cfg, ctx: ConstantDelay(cfg.delay_s)),
+                        origin="netswarm")
+LATENCY_MODELS.register(Plugin(UniformLatency, lambda cfg, ctx: UniformDelay(cfg.low_s, cfg.high_s, ctx.rng)),
+                        origin="netswarm")
+LATENCY_MODELS.register(Plugin(ExponentialLatency, lambda cfg, ctx: ExponentialDelay(
+    cfg.base_s, cfg.mean_s, ctx.rng)), origin="netswarm")

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import BernoulliLoss, DistanceLoss, GilbertElliottLoss, LossConfig, NoLoss
+from netswarm.plugins import LOSS_MODELS, LossContext, Plugin
 
 __all__ = [
     "BernoulliLossModel",
@@ -56,6 +57,9 @@ class UniformStream:
 
 
 class LossModel(Protocol):
+    """What a loss model is, built-in or a plug-in's (``netswarm.loss``; built by its registered
+    ``build(config, LossContext)``). ``keep`` draws from the model's own stream for every candidate."""
+
     name: str
     uses_distance: bool  # False lets the medium skip computing distances for this chain
 
@@ -170,7 +174,8 @@ class LossChain:
 
     def __init__(self, models: Sequence[LossModel]) -> None:
         self.models = tuple(models)
-        self.uses_distance = any(m.uses_distance for m in self.models)
+        # A model that does not say is handed distances (the safe side).
+        self.uses_distance = any(getattr(m, "uses_distance", True) for m in self.models)
 
     def __bool__(self) -> bool:
         return bool(self.models)
@@ -187,20 +192,31 @@ class LossChain:
 
 
 def build_loss_chain(configs: Sequence[LossConfig], *, n_robots: int, range_m: float,
-                     rng_for: dict[str, np.random.Generator]) -> LossChain:
-    """Instantiate a chain from scenario configs; ``rng_for[name]`` gives each model its own stream."""
+                     rng_for: dict[str, np.random.Generator],
+                     clock: Callable[[], float] = lambda: 0.0) -> LossChain:
+    """Instantiate a chain from scenario configs through the loss registry (built-ins and plug-ins alike);
+    ``rng_for[name]`` gives each model its own stream. A model whose build returns None (``none``) adds
+    nothing; a kind the registry does not know is an error, never dropped."""
     models: list[LossModel] = []
     for i, cfg in enumerate(configs):
-        rng = rng_for[f"radio.loss.{i}"]
-        if isinstance(cfg, NoLoss):
-            continue
-        if isinstance(cfg, BernoulliLoss):
-            models.append(BernoulliLossModel(cfg.p, rng))
-        elif isinstance(cfg, DistanceLoss):
-            models.append(DistanceLossModel(cfg.exponent, cfg.loss_at_range, range_m, rng))
-        elif isinstance(cfg, GilbertElliottLoss):
-            models.append(GilbertElliottLossModel(cfg, n_robots, rng))
-        else:
-            # As build_delay_model does: a model the chain cannot build must not be dropped silently.
+        kind = getattr(cfg, "kind", None)
+        try:
+            plugin = LOSS_MODELS.get(kind) if isinstance(kind, str) else None
+        except ValueError as err:
+            raise ValueError(f"radio.loss.{i}.kind: {err}") from None
+        if plugin is None or not isinstance(cfg, plugin.config):
             raise ValueError(f"radio.loss.{i}.kind: unknown model {cfg!r}")
+        model = plugin.build(cfg, LossContext(n_robots, range_m, rng_for[f"radio.loss.{i}"], clock))
+        if model is not None:
+            models.append(model)
     return LossChain(models)
+
+
+# The built-in models, registered as a plug-in's would be (netswarm.plugins).
+LOSS_MODELS.register(Plugin(NoLoss, lambda cfg, ctx: None), origin="netswarm")
+LOSS_MODELS.register(Plugin(BernoulliLoss, lambda cfg, ctx: BernoulliLossModel(cfg.p, ctx.rng)),
+                     origin="netswarm")
+LOSS_MODELS.register(Plugin(DistanceLoss, lambda cfg, ctx: DistanceLossModel(
+    cfg.exponent, cfg.loss_at_range, ctx.range_m, ctx.rng)), origin="netswarm")
+LOSS_MODELS.register(Plugin(GilbertElliottLoss, lambda cfg, ctx: GilbertElliottLossModel(
+    cfg, ctx.n_robots, ctx.rng)), origin="netswarm")

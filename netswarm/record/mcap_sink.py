@@ -63,6 +63,7 @@ from netswarm.config import Scenario
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.outputs import new_file_mode
+from netswarm.plugins import installed_plugins
 from netswarm.protocol.neighbours import TableChanges
 from netswarm.radio.medium import MediumObserver
 from netswarm.record.errors import RecordingError
@@ -461,7 +462,7 @@ class McapRecorder:
         No wall-clock time: equal runs give equal bytes.
         """
         sc = self.scenario
-        return {
+        ident = {
             "schema_version": SCHEMA_VERSION,
             "scenario_name": sc.name,
             "scenario_toml": scenario_toml(sc),
@@ -475,6 +476,10 @@ class McapRecorder:
             "scene_rate_hz": repr(self.scene_rate_hz),
             "loss_reasons": json.dumps(list(LOSS_REASONS)),
         }
+        plugins = installed_plugins()
+        if plugins:  # which plug-in versions the scenario's kinds may come from (none: the key is absent)
+            ident["plugins"] = json.dumps(plugins)
+        return ident
 
     def metadata(self, complete: bool, reason: str) -> dict[str, str]:
         """The closing ``netswarm`` record: the identification, how the run ended, and its metrics."""

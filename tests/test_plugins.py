@@ -1,0 +1,161 @@
+"""netswarm.plugins: kinds named in a scenario resolve through registries, built-in and plug-in alike."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any, Literal
+
+import numpy as np
+import pytest
+
+from netswarm.config import BernoulliLoss, ScenarioError, parse_scenario
+from netswarm.experiments.sweep import expand, parse_sweep
+from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS, LossContext, Plugin, PluginError, Registry
+from netswarm.schema import PluginConfig, Probability
+from netswarm.sim import run
+
+
+class DropNear(PluginConfig):
+    """A test loss model: loses every reception closer than ``within_m`` with probability ``p``."""
+
+    kind: Literal["drop_near"] = "drop_near"
+    within_m: float = 100.0
+    p: Probability = 1.0
+
+
+class DropNearModel:
+    name = "drop_near"
+    uses_distance = True
+
+    def __init__(self, cfg: DropNear, ctx: LossContext) -> None:
+        self.cfg, self.rng = cfg, ctx.rng
+
+    def keep(self, sender: int, receivers: Any, distance_m: Any) -> Any:
+        lose = (distance_m < self.cfg.within_m) & (self.rng.random(receivers.shape[0]) < self.cfg.p)
+        return ~lose
+
+
+@pytest.fixture
+def drop_near() -> Iterator[None]:
+    LOSS_MODELS.register(Plugin(DropNear, DropNearModel))
+    yield
+    LOSS_MODELS._plugins.pop("drop_near")
+
+
+def _tiny(loss: list[dict[str, Any]]) -> dict[str, Any]:
+    return {"name": "p", "seed": 2, "swarm": {"n_robots": 4}, "path": {"length_m": 800.0},
+            "radio": {"loss": loss}}
+
+
+def test_builtins_are_registered_like_plugins() -> None:
+    assert LOSS_MODELS.kinds() == ["bernoulli", "distance", "gilbert_elliott", "none"]
+    assert LATENCY_MODELS.kinds() == ["constant", "exponential", "uniform"]
+    assert LOSS_MODELS.get("bernoulli").config is BernoulliLoss
+    assert LOSS_MODELS.get("bernoulli").origin == "netswarm"
+
+
+def test_a_registered_loss_model_is_nameable_validated_and_run(drop_near: None) -> None:
+    sc = parse_scenario(_tiny([{"kind": "drop_near", "within_m": 1000.0}]))
+    assert isinstance(sc.radio.loss[0], DropNear)
+    # Its parameters are part of the scenario as dumped: run keys and logs carry them.
+    dumped = sc.model_dump(mode="json")["radio"]["loss"]
+    assert dumped == [{"kind": "drop_near", "within_m": 1000.0, "p": 1.0}]
+    # Every robot is within 1 km of every other: nothing gets through, nobody ever hears anybody.
+    r = run(sc)
+    assert r.counters.sent > 0 and r.counters.delivered == 0 and r.counters.lost_channel > 0
+
+
+def test_a_plugins_own_parameters_get_the_one_line_errors(drop_near: None) -> None:
+    with pytest.raises(ScenarioError, match=r"^radio\.loss\.0\.drop_near\.p: Input should be less than or "
+                                            r"equal to 1$"):
+        parse_scenario(_tiny([{"kind": "drop_near", "p": 2.0}]))
+    with pytest.raises(ScenarioError, match=r"^radio\.loss\.0\.drop_near\.radius_m: unknown key$"):
+        parse_scenario(_tiny([{"kind": "drop_near", "radius_m": 2.0}]))
+
+
+def test_an_unknown_kind_is_one_line_naming_the_known_ones() -> None:
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(_tiny([{"kind": "shadowing"}]))
+    assert str(err.value) == ("radio.loss.0.kind: unknown loss model 'shadowing' (known: bernoulli, "
+                              "distance, gilbert_elliott, none; a plug-in adds one through the "
+                              "'netswarm.loss' entry-point group)")
+    with pytest.raises(ScenarioError, match=r"^radio\.latency\.kind: unknown latency model 'gamma'"):
+        parse_scenario({"radio": {"latency": {"kind": "gamma"}}})
+
+
+def test_a_plugin_kind_in_a_sweep_is_a_value_with_its_own_key(drop_near: None) -> None:
+    sweep = parse_sweep({"name": "pl", "scenario": _tiny([]), "seeds": 1,
+                         "grid": {"radio.loss": [[{"kind": "drop_near", "p": 0.5}],
+                                                 [{"kind": "drop_near", "p": 0.6}]]}})
+    a, b = expand(sweep)
+    assert a.key != b.key and a.scenario["radio"]["loss"][0]["p"] == 0.5
+
+
+def test_a_taken_kind_is_refused_unless_replaced(drop_near: None) -> None:
+    class Other(PluginConfig):
+        kind: Literal["drop_near"] = "drop_near"
+
+    with pytest.raises(PluginError, match="the loss model kind 'drop_near' is taken"):
+        LOSS_MODELS.register(Plugin(Other, DropNearModel))
+
+
+def test_a_config_without_a_kind_default_is_refused() -> None:
+    class NoKind(PluginConfig):
+        x: float = 1.0
+
+    with pytest.raises(PluginError, match="needs a 'kind' field with a string default"):
+        LOSS_MODELS.register(Plugin(NoKind, DropNearModel))
+
+
+class _FakeDist:
+    name, version = "acme-models", "1.2.3"
+
+
+class _FakeEntryPoint:
+    def __init__(self, name: str, obj: Any) -> None:
+        self.name, self.value, self._obj, self.dist = name, f"acme:{name}", obj, _FakeDist()
+
+    def load(self) -> Any:
+        if isinstance(self._obj, Exception):
+            raise self._obj
+        return self._obj
+
+
+def test_entry_points_of_the_group_are_loaded_once_with_their_distribution(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    reg: Registry[Any] = Registry("netswarm.test", "test model", "netswarm.radio.packets")
+    calls: list[str] = []
+
+    def fake(group: str) -> list[_FakeEntryPoint]:
+        calls.append(group)
+        return [_FakeEntryPoint("drop_near", Plugin(DropNear, DropNearModel))]
+
+    monkeypatch.setattr("netswarm.plugins.entry_points", fake)
+    assert reg.kinds() == ["drop_near"] and reg.get("drop_near").origin == "acme-models 1.2.3"
+    reg.get("drop_near")
+    assert calls == ["netswarm.test"]
+
+
+@pytest.mark.parametrize(("obj", "message"), [
+    (ImportError("no module named acme"),
+     "cannot load plug-in 'x' (acme:x): ImportError: no module named acme"),
+    (object(), "entry point 'x' (acme:x) is not a netswarm.plugins.Plugin"),
+    (Plugin(DropNear, DropNearModel), "entry point 'x' names kind 'drop_near'"),
+])
+def test_a_broken_entry_point_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch, obj: Any,
+                                                  message: str) -> None:
+    reg: Registry[Any] = Registry("netswarm.test", "test model", "netswarm.radio.packets")
+    monkeypatch.setattr("netswarm.plugins.entry_points", lambda group: [_FakeEntryPoint("x", obj)])
+    with pytest.raises(PluginError) as err:
+        reg.kinds()
+    assert str(err.value) == f"netswarm.test: {message}"
+
+
+def test_loss_context_gives_each_model_its_own_stream(drop_near: None) -> None:
+    from netswarm.radio.loss import build_loss_chain
+
+    rngs = {f"radio.loss.{i}": np.random.default_rng(i) for i in range(2)}
+    chain = build_loss_chain((BernoulliLoss(p=0.1), DropNear(p=0.5)), n_robots=3, range_m=100.0,
+                             rng_for=rngs)
+    assert [type(m).__name__ for m in chain.models] == ["BernoulliLossModel", "DropNearModel"]
+    assert chain.models[1].rng is rngs["radio.loss.1"]
