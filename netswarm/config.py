@@ -32,7 +32,7 @@ from netswarm.faults_config import (
     UniformGpsError,
 )
 from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
-from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS
+from netswarm.plugins import CONTROLLERS, LATENCY_MODELS, LOSS_MODELS, METRICS
 from netswarm.schema import (
     Bool,
     Float,
@@ -56,6 +56,7 @@ __all__ = [
     "BernoulliLoss",
     "Channel",
     "ConstantLatency",
+    "ControllerConfig",
     "DistanceLoss",
     "ExponentialLatency",
     "FailureConfig",
@@ -69,10 +70,12 @@ __all__ = [
     "LeaderConfig",
     "LossBurstConfig",
     "LossConfig",
+    "MetricConfig",
     "MotionConfig",
     "NeighbourEstimate",
     "NoGpsError",
     "NoLoss",
+    "PaperControl",
     "PathConfig",
     "PathKind",
     "Profile",
@@ -186,6 +189,27 @@ class ExponentialLatency(PluginConfig):
 
 
 LatencyConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_latency_model)]
+
+
+class PaperControl(PluginConfig):
+    """The paper's motion strategy: Table II (leaderless), Table III (followers), Table IV (obstacles),
+    as ``leader`` and ``obstacles`` configure them."""
+
+    kind: Literal["paper"] = "paper"
+
+
+def _controller(value: Any) -> PluginConfig:
+    return CONTROLLERS.validate(value)
+
+
+def _metric(value: Any) -> PluginConfig:
+    return METRICS.validate(value)
+
+
+# ``motion.controller`` names the motion strategy (a plug-in's, or the paper's); ``run.metrics`` extra
+# metrics computed beside the built-in ones (netswarm.plugins).
+ControllerConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_controller)]
+MetricConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_metric)]
 
 
 class Channel(StrEnum):
@@ -326,6 +350,7 @@ class MotionConfig(_Frozen):
     stop_distance_m: PositiveFloat | None = None
     stop_slack: Literal["all", "followers"] = "all"
     neighbour_estimate: NeighbourEstimate = NeighbourEstimate.LAST_HEARD
+    controller: ControllerConfig = PaperControl()
 
 
 class StableRule(StrEnum):
@@ -501,6 +526,7 @@ class RunConfig(_Frozen):
     start: StartRule = StartRule.FLOOD
     start_delay_s: NonNegativeFloat = 5.0
     start_hops: Annotated[Int, Field(ge=1, le=1_000_000)] | None = None
+    metrics: tuple[MetricConfig, ...] = ()
 
     @model_validator(mode="after")
     def _init_window(self) -> RunConfig:
@@ -628,6 +654,19 @@ class Scenario(_Frozen):
         if spacing is not None and spacing > self.radio.range_m:
             # Robots further apart than Rc on average cannot form the biconnected network travel starts from.
             raise ValueError(f"swarm.deploy_spacing_m: must not exceed radio.range_m ({self.radio.range_m})")
+        kind = self.motion.controller.kind
+        if kind != "paper":
+            # Tables III and IV are the paper's controller's: never swap a user's controller for them.
+            if self.leader.strategy is not Strategy.LEADERLESS:
+                raise ValueError(f"motion.controller: kind {kind!r} steers a leaderless swarm; the "
+                                 f"{self.leader.strategy} strategy's followers are the paper's "
+                                 "(kind 'paper')")
+            if self.obstacles.shapes:
+                raise ValueError(f"motion.controller: kind {kind!r} cannot bypass obstacles (Table IV drives "
+                                 "the paper's controller); remove obstacles.shapes or use kind 'paper'")
+        kinds = [m.kind for m in self.run.metrics]
+        if len(set(kinds)) < len(kinds):
+            raise ValueError("run.metrics: each metric kind at most once (their values share one namespace)")
         if self.leader.leader_id is not None and self.leader.leader_id >= self.swarm.n_robots:
             raise ValueError(
                 f"leader.leader_id: must be < swarm.n_robots ({self.swarm.n_robots})")

@@ -17,8 +17,16 @@ only difference is where the registration comes from:
   as a built-in (its own parameters included), and found by every Dask worker of that environment.
 * a script or notebook can also call :meth:`Registry.register` directly (that process only).
 
-The groups (:data:`GROUPS`): ``netswarm.loss`` (a loss model in the ``radio.loss`` chain: ns-3's chained
-propagation-loss models) and ``netswarm.latency`` (the ``radio.latency`` delay model).
+The groups (:data:`GROUPS`):
+
+* ``netswarm.loss``: a loss model in the ``radio.loss`` chain (ns-3's chained propagation-loss models),
+  built as ``build(config, LossContext)`` into a :class:`netswarm.radio.loss.LossModel`;
+* ``netswarm.latency``: the ``radio.latency`` delay model, ``build(config, LatencyContext)`` into a
+  :class:`netswarm.radio.delay.DelayModel`;
+* ``netswarm.controller``: the motion strategy of ``motion.controller`` (the paper's is ``paper``),
+  ``build(config, ControllerContext)`` into a :class:`netswarm.control.contract.Controller`;
+* ``netswarm.metric``: an extra metric of ``run.metrics``, ``build(config, MetricContext)`` into a
+  :class:`MetricConsumer` fed every control step's snapshot; its values join the run's result.
 Which plug-in distributions are installed is part of every result's code fingerprint
 (:mod:`netswarm.fingerprint`), so results of different plug-in versions are not mixed.
 """
@@ -30,7 +38,7 @@ import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import TYPE_CHECKING, Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar
 
 from pydantic import ValidationError
 
@@ -39,8 +47,13 @@ from netswarm.schema import PluginConfig, format_validation_error
 if TYPE_CHECKING:
     import numpy as np
 
-__all__ = ["GROUPS", "LATENCY_MODELS", "LOSS_MODELS", "LatencyContext", "LossContext", "Plugin",
-           "PluginError", "Registry", "installed_plugins"]
+    from netswarm.config import Scenario
+    from netswarm.geometry.paths import Path
+    from netswarm.record.recorder import StepSnapshot
+
+__all__ = ["CONTROLLERS", "GROUPS", "LATENCY_MODELS", "LOSS_MODELS", "METRICS", "ControllerContext",
+           "LatencyContext", "LossContext", "MetricConsumer", "MetricContext", "Plugin", "PluginError",
+           "Registry", "installed_plugins"]
 
 B = TypeVar("B", bound=Callable[..., Any])
 
@@ -62,6 +75,33 @@ class LatencyContext:
     """What a latency model's ``build(config, ctx)`` gets: its own random stream (``radio.latency``)."""
 
     rng: np.random.Generator
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a controller's ``build(config, ctx)`` gets: the whole scenario (Rd, Rc, V_max, the control
+    period...) and the preplanned path P (waypoints), which every robot knows (paper §II)."""
+
+    scenario: Scenario
+    path: Path
+
+
+@dataclass(frozen=True)
+class MetricContext:
+    """What a metric's ``build(config, ctx)`` gets: the scenario and the path, to judge by."""
+
+    scenario: Scenario
+    path: Path
+
+
+class MetricConsumer(Protocol):
+    """An extra metric: fed every control step's :class:`~netswarm.record.recorder.StepSnapshot` (ground
+    truth and belief, ``travelling`` telling whether the travel clock runs), it returns its values by name
+    at the end. A value the run leaves undefined is None (NaN is read as None), never a made-up number."""
+
+    def observe(self, snapshot: StepSnapshot) -> None: ...
+
+    def finish(self) -> Mapping[str, float | int | bool | None]: ...
 
 
 class PluginError(ValueError):
@@ -183,7 +223,10 @@ class Registry(Generic[B]):
 LOSS_MODELS: Registry[Callable[..., Any]] = Registry("netswarm.loss", "loss model", "netswarm.radio.loss")
 LATENCY_MODELS: Registry[Callable[..., Any]] = Registry("netswarm.latency", "latency model",
                                                         "netswarm.radio.delay")
-GROUPS = {r.group: r for r in (LOSS_MODELS, LATENCY_MODELS)}
+CONTROLLERS: Registry[Callable[..., Any]] = Registry("netswarm.controller", "controller",
+                                                     "netswarm.control.motion")
+METRICS: Registry[Callable[..., Any]] = Registry("netswarm.metric", "metric", "netswarm.flocking_metrics")
+GROUPS = {r.group: r for r in (LOSS_MODELS, LATENCY_MODELS, CONTROLLERS, METRICS)}
 
 
 def installed_plugins() -> list[str]:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from netswarm import __version__
 from netswarm.config import Channel, NeighbourEstimate, Scenario, ScenarioError, StartRule, Strategy
 from netswarm.control.avoidance import BoundaryEvent
+from netswarm.control.contract import Controller
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.control.obstacle_motion import ObstacleMotion
@@ -37,6 +38,7 @@ from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.plugins import CONTROLLERS, METRICS, ControllerContext, MetricConsumer, MetricContext
 from netswarm.protocol.election import ElectionState, step_election
 from netswarm.protocol.hello import broadcast_hello
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
@@ -65,6 +67,10 @@ ProgressFn = Callable[[float, float], None]
 # so what a table holds at the round is the neighbours' state of a microsecond ago.
 IDEAL_LEAD_S = 1e-6
 
+# Names an extra metric may not take: the built-in metrics' and the result record's own.
+RESERVED_NAMES = frozenset({f.name for f in fields(RunMetrics)}
+                           | {"wall_time_s", "events", "version", "code"})
+
 # A robot has settled when its speed is at most this fraction of V_max (both start rules).
 SETTLED_FRACTION = 0.1
 
@@ -84,6 +90,8 @@ class RunResult:
     code: str = field(default_factory=code_fingerprint)
     # Protocol events (travel start, claims, releases, walks, failures): (t_s, kind, data), in order.
     events: tuple[tuple[float, str, dict[str, Any]], ...] = field(default=(), repr=False)
+    # Values of the scenario's extra metrics (run.metrics), by name; None where undefined.
+    extra_metrics: dict[str, float | int | bool | None] = field(default_factory=dict)
 
 
 class SwarmRun:
@@ -136,13 +144,15 @@ class SwarmRun:
         self.role = np.full(n, int(Role.LEADERLESS), dtype=np.int64)
         self.hop = np.full(n, NO_HOP, dtype=np.int64)
         self.leader_seq = np.full(n, -1, dtype=np.int64)
-        self.controller: LeaderlessController
+        self.controller: Controller
         self.leader = -1
         self.hierarchy: HopIndexProtocol | None = None
         self.hop_metrics: HopMetricsAccumulator | None = None
         lc = scenario.leader
         if lc.strategy is Strategy.LEADERLESS:
-            self.controller = LeaderlessController(scenario, self.path)
+            # The motion strategy the scenario names (the paper's Table II by default, or a plug-in's).
+            ctl = scenario.motion.controller
+            self.controller = CONTROLLERS.get(ctl.kind).build(ctl, ControllerContext(scenario, self.path))
         else:
             # §III-B: one leader knows P; hop indices travel in the HELLOs (protocol.hierarchy).
             self.leader = choose_leader(positions, self.path.waypoints, leader_id=lc.leader_id,
@@ -172,6 +182,10 @@ class SwarmRun:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
         self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
+        # Extra metrics (run.metrics): consumers of every control step's snapshot (netswarm.plugins).
+        self.extra_metrics: list[tuple[str, MetricConsumer]] = [
+            (m.kind, METRICS.get(m.kind).build(m, MetricContext(scenario, self.path)))
+            for m in scenario.run.metrics]
         self.dead_reckoning = scenario.motion.neighbour_estimate is NeighbourEstimate.DEAD_RECKONING
         self.stretch_paced = lc.leader_wait in ("stretch", "depth_stretch")
         self.travelling = False  # the swarm's travel clock has started (some robot travels)
@@ -342,7 +356,9 @@ class SwarmRun:
                walkers: IntArray) -> ControlOutput:
         """Table IV's motion: walkers go round obstacles, everyone is held off them."""
         assert self.avoid is not None and self.obstacle_metrics is not None
-        out, events = self.avoid.adjust(out, believed, self.controller, walkers, self.world.alive)
+        ctrl = self.controller
+        assert isinstance(ctrl, LeaderlessController)  # obstacles run the paper's controller (validated)
+        out, events = self.avoid.adjust(out, believed, ctrl, walkers, self.world.alive)
         for ev in events:
             self._event(now, f"walk_{ev.event}", {
                 "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point],
@@ -406,15 +422,19 @@ class SwarmRun:
         if self.travelling and self.obstacle_metrics is not None:  # after self.metrics: it reads its counts
             self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived,
                                           self.metrics)
-        if self.rec.wants_steps():
-            self.rec.on_step(StepSnapshot(
+        if self.rec.wants_steps() or self.extra_metrics:
+            snap = StepSnapshot(
                 t_s=now, travelling=self.travelling, true_position=world.pos.copy(),
                 believed_position=believed, velocity=out.velocity, f_guidance=out.f_guidance,
                 f_topology=out.f_topology, f_resultant=out.f_resultant,
                 alpha_ratio=self.controller.alpha_ratio, beta_ratio=self.controller.beta_ratio,
                 next_waypoint=self.controller.next_waypoint, role=self.role, hop_index=self.hop.copy(),
                 arrived=self.controller.arrived.copy(), alive=world.alive.copy(), connected=connected,
-                table=view, true_src=src, true_dst=dst, odometer_m=world.odometer_m.copy()))
+                table=view, true_src=src, true_dst=dst, odometer_m=world.odometer_m.copy())
+            if self.rec.wants_steps():
+                self.rec.on_step(snap)
+            for _, consumer in self.extra_metrics:
+                consumer.observe(snap)
         if self.progress is not None:
             self.progress(now, sc.run.max_time_s)
 
@@ -502,14 +522,26 @@ class SwarmRun:
             **(self.obstacle_metrics.finish() if self.obstacle_metrics is not None else {}),
         )
 
+    def extra_metrics_so_far(self) -> dict[str, float | int | bool | None]:
+        """The extra metrics' values by name (NaN read as None: undefined is absent)."""
+        out: dict[str, float | int | bool | None] = {}
+        for kind, consumer in self.extra_metrics:
+            for name, value in consumer.finish().items():
+                if name in RESERVED_NAMES or name in out:
+                    raise ValueError(f"run.metrics: metric {kind!r} returns {name!r}, a name already taken")
+                out[name] = None if isinstance(value, float) and math.isnan(value) else value
+        return out
+
     def finish(self) -> RunResult:
         """The result, once the event queue has run dry; reports the run's end to the recorder."""
         assert self.done and self.peek() == math.inf, "finish() before the run is over"
         ctr = self.medium.settle()
         metrics = self.metrics_so_far(ctr)
-        self.rec.on_run_event(self.end_s, "end", metrics.as_dict())
+        extra = self.extra_metrics_so_far()
+        self.rec.on_run_event(self.end_s, "end", {**metrics.as_dict(), **extra})
         return RunResult(self.sc, self.seed, metrics, ctr, self.wall_s, self.events_processed,
-                         self.world.pos.copy(), self.arrival_s.copy(), events=tuple(self.protocol_events))
+                         self.world.pos.copy(), self.arrival_s.copy(), events=tuple(self.protocol_events),
+                         extra_metrics=extra)
 
 
 def run(scenario: Scenario, seed: int | None = None, *, recorder: Recorder | None = None,
@@ -532,6 +564,6 @@ def describe(result: RunResult) -> dict[str, Any]:
         "code": result.code,
         "wall_time_s": result.wall_time_s,
         "events_processed": result.events_processed,
-        "metrics": result.metrics.as_dict(),
+        "metrics": {**result.metrics.as_dict(), **result.extra_metrics},
         "events": [{"t_s": t, "kind": k, **d} for t, k, d in result.events],
     }

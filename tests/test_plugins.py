@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from typing import Any, Literal
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from netswarm.config import BernoulliLoss, ScenarioError, parse_scenario
-from netswarm.experiments.sweep import expand, parse_sweep
+from netswarm.experiments.sweep import expand, key_identity, parse_sweep
 from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS, LossContext, Plugin, PluginError, Registry
 from netswarm.schema import PluginConfig, Probability
 from netswarm.sim import run
@@ -159,3 +162,135 @@ def test_loss_context_gives_each_model_its_own_stream(drop_near: None) -> None:
                              rng_for=rngs)
     assert [type(m).__name__ for m in chain.models] == ["BernoulliLossModel", "DropNearModel"]
     assert chain.models[1].rng is rngs["radio.loss.1"]
+
+
+# --------------------------------------------------------------------------------------------- controllers
+class Beeline(PluginConfig):
+    """A test controller: every travelling robot flies straight at T at ``speed_mps``; no topology."""
+
+    kind: Literal["beeline"] = "beeline"
+    speed_mps: float = 10.0
+
+
+class BeelineController:
+    def __init__(self, cfg: Beeline, ctx: Any) -> None:
+        n = ctx.scenario.swarm.n_robots
+        self.cfg, self.target = cfg, ctx.path.destination
+        self.arrived = np.zeros(n, dtype=bool)
+        self.next_waypoint = np.zeros(n, dtype=np.int64)
+        self.alpha_ratio = np.ones(n)
+        self.beta_ratio = np.ones(n)
+
+    def step(self, believed: Any, view: Any, *, travelling: Any, active: Any) -> Any:
+        from netswarm.control.motion import ControlOutput
+
+        travelling = np.broadcast_to(travelling, self.arrived.shape)
+        off = self.target - believed
+        dist = np.linalg.norm(off, axis=1)
+        newly = np.flatnonzero(active & travelling & ~self.arrived & (dist < 30.0))
+        self.arrived[newly] = True
+        vel = np.where((dist > 0)[:, None], off / np.maximum(dist, 1e-9)[:, None], 0.0) * self.cfg.speed_mps
+        vel[~travelling | self.arrived | ~active] = 0.0
+        zero = np.zeros_like(vel)
+        return ControlOutput(vel, vel.copy(), zero, vel.copy(), newly)
+
+
+@pytest.fixture
+def beeline() -> Iterator[None]:
+    from netswarm.plugins import CONTROLLERS
+
+    CONTROLLERS.register(Plugin(Beeline, BeelineController))
+    yield
+    CONTROLLERS._plugins.pop("beeline")
+
+
+def test_a_registered_controller_steers_the_run(beeline: None) -> None:
+    sc = parse_scenario({**_tiny([]), "motion": {"controller": {"kind": "beeline", "speed_mps": 8.0}}})
+    r = run(sc)
+    # Straight at 8 m/s from a deployment around S: about 100 s for 800 m less the 30 m arrival radius
+    # (robots deployed ahead of S arrive sooner); the paper's controller takes its own time.
+    assert r.metrics.arrived_fraction == 1.0
+    assert 80.0 < r.metrics.travel_time_s < 105.0
+    paper = run(parse_scenario(_tiny([])))
+    assert paper.metrics.travel_time_s != r.metrics.travel_time_s
+
+
+def test_a_plugin_controller_is_never_silently_replaced_by_the_papers(beeline: None) -> None:
+    base = {**_tiny([]), "motion": {"controller": {"kind": "beeline"}}}
+    with pytest.raises(ScenarioError, match=r"^motion\.controller: kind 'beeline' steers a leaderless swarm"):
+        parse_scenario({**base, "leader": {"strategy": "hierarchical"}})
+    with pytest.raises(ScenarioError, match=r"^motion\.controller: kind 'beeline' cannot bypass obstacles"):
+        parse_scenario({**base, "obstacles": {"shapes": [
+            {"kind": "sphere", "centre": [500.0, 0.0, 0.0], "radius_m": 20.0}]}})
+
+
+def test_the_papers_controller_is_the_default_and_leaves_run_keys_alone() -> None:
+    sc = parse_scenario(_tiny([]))
+    assert sc.motion.controller.kind == "paper" and sc.run.metrics == ()
+    spelled = parse_scenario({**_tiny([]), "motion": {"controller": {"kind": "paper"}}})
+    a = expand(parse_sweep({"name": "k", "scenario": _tiny([]), "seeds": 1}))[0]
+    b = expand(parse_sweep({"name": "k", "scenario": spelled.model_dump(mode="json"), "seeds": 1}))[0]
+    assert a.key == b.key
+    assert "controller" not in key_identity(sc.model_dump(mode="json"))["motion"]
+
+
+# --------------------------------------------------------------------------------------------- metrics
+def test_the_polarisation_metric_lands_in_the_result_and_the_record() -> None:
+    from netswarm.experiments.runner import run_one
+
+    data = {**_tiny([]), "run": {"metrics": [{"kind": "polarisation"}]}}
+    r = run(parse_scenario(data))
+    phi = r.extra_metrics["polarisation_mean"]
+    assert isinstance(phi, float) and 0.9 < phi <= 1.0  # a swarm moving down a line heads one way
+    assert r.extra_metrics["polarisation_min"] <= phi  # type: ignore[operator]
+    rec = run_one(data, 2)
+    assert rec["polarisation_mean"] == phi
+
+
+def test_polarisation_is_one_when_aligned_zero_when_opposed_and_undefined_when_nobody_moves() -> None:
+    from netswarm.flocking_metrics import polarisation
+
+    assert polarisation(np.array([[1.0, 0, 0], [3.0, 0, 0]])) == pytest.approx(1.0)
+    assert polarisation(np.array([[1.0, 0, 0], [-1.0, 0, 0]])) == pytest.approx(0.0)
+    assert math.isnan(polarisation(np.zeros((3, 3))))
+    assert math.isnan(polarisation(np.array([[0.05, 0, 0]]), min_speed_mps=0.1))
+
+
+@settings(max_examples=50)
+@given(st.lists(st.tuples(*[st.floats(-20, 20)] * 3), min_size=1, max_size=30))
+def test_polarisation_lies_in_zero_one(rows: list[tuple[float, float, float]]) -> None:
+    from netswarm.flocking_metrics import polarisation
+
+    phi = polarisation(np.array(rows))
+    assert math.isnan(phi) or -1e-12 <= phi <= 1.0 + 1e-12
+
+
+class Clash(PluginConfig):
+    kind: Literal["clash"] = "clash"
+
+
+class ClashMetric:
+    def __init__(self, cfg: Clash, ctx: Any) -> None:
+        pass
+
+    def observe(self, snapshot: Any) -> None:
+        pass
+
+    def finish(self) -> dict[str, float]:
+        return {"travel_time_s": 1.0}
+
+
+def test_an_extra_metric_may_not_take_a_built_in_name() -> None:
+    from netswarm.plugins import METRICS
+
+    METRICS.register(Plugin(Clash, ClashMetric))
+    try:
+        with pytest.raises(ValueError, match="metric 'clash' returns 'travel_time_s', a name already taken"):
+            run(parse_scenario({**_tiny([]), "run": {"metrics": [{"kind": "clash"}]}}))
+    finally:
+        METRICS._plugins.pop("clash")
+
+
+def test_each_metric_kind_at_most_once() -> None:
+    with pytest.raises(ScenarioError, match=r"^run\.metrics: each metric kind at most once"):
+        parse_scenario({"run": {"metrics": [{"kind": "polarisation"}, {"kind": "polarisation"}]}})

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.config import Scenario, WaypointRule
+from netswarm.config import PaperControl, Scenario, WaypointRule
 from netswarm.control.adaptive import neighbour_distance_stats, update_ratios, weights_from_ratio
 from netswarm.control.forces import (
     guidance_force,
@@ -33,6 +33,7 @@ from netswarm.control.forces import (
     velocity_from_force,
 )
 from netswarm.geometry.paths import Path
+from netswarm.plugins import CONTROLLERS, Plugin
 from netswarm.protocol.neighbours import TableView
 
 __all__ = ["ControlOutput", "LeaderlessController", "advance_waypoints", "repair_lonely_edges"]
@@ -246,3 +247,9 @@ class LeaderlessController:
         close = view.arrived & (dist <= limit)
         near_arrived[view.owner[close]] = True
         return near_arrived
+
+
+# The paper's controller, registered as a plug-in's would be (netswarm.plugins). The run wires its
+# Table III and Table IV variants (control.follower) itself, from the leader and obstacles tables.
+CONTROLLERS.register(Plugin(PaperControl, lambda cfg, ctx: LeaderlessController(ctx.scenario, ctx.path)),
+                     origin="netswarm")

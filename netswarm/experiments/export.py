@@ -38,7 +38,9 @@ EXPORT_FORMATS = {".csv": "CSV", ".parquet": "Parquet"}
 
 def _table(store: str | Path | Store, sweep: str | None,
            status: str | None) -> tuple[list[str], list[str], list[dict[str, Any]]]:
-    """(param keys, metric names, rows with ``param.<key>`` entries) of the store's runs."""
+    """(param keys, metric names, rows with ``param.<key>`` entries) of the store's runs. The metric
+    names end with the extra ones the rows hold (``run.metrics`` plug-ins' values, provenance such as
+    ``reused_from``), from the store's ``extra`` column."""
     st, owned = open_existing(store)
     try:
         rows = st.rows(sweep=sweep, status=status)
@@ -47,9 +49,12 @@ def _table(store: str | Path | Store, sweep: str | None,
         if owned:
             st.close()
     params = sorted({k for r in rows for k in r["params"]})
+    taken = set(metric_names) | set(_HEAD) | set(_MIDDLE) | set(_TAIL)
+    extras = sorted({k for r in rows for k in r["extra"]} - taken)
     for r in rows:
         r.update({f"param.{k}": v for k, v in r["params"].items()})
-    return params, metric_names, rows
+        r.update({k: v for k, v in r["extra"].items() if k not in taken})
+    return params, metric_names + extras, rows
 
 
 def _header(params: list[str], metric_names: list[str]) -> list[str]:
@@ -66,7 +71,13 @@ def dataframe(store: str | Path | Store, *, sweep: str | None = None,
     frame = pd.DataFrame.from_records([{c: r.get(c) for c in columns} for r in rows], columns=columns)
     hints = typing.get_type_hints(RunMetrics)
     for name in metric_names:
-        py = hints[name]
+        py = hints.get(name)
+        if py is None:  # an extra metric: numbers as float (None -> NaN), anything else as it is
+            numeric = (v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+                       for v in frame[name])
+            if all(numeric):
+                frame[name] = pd.to_numeric(frame[name], errors="coerce").astype("float64")
+            continue
         if py is bool:
             frame[name] = frame[name].astype("boolean")
         elif py is int:

@@ -76,7 +76,7 @@ def run_one(spec: RunSpec | Mapping[str, Any], seed: int | None = None) -> dict[
 def result_record(result: RunResult) -> dict[str, Any]:
     """A finished run as the store keeps it: every metric plus ``wall_time_s``, ``events``, ``version``
     and ``code`` (the fingerprint of the code that ran it, on the worker that ran it)."""
-    record = result.metrics.as_dict()
+    record = {**result.metrics.as_dict(), **result.extra_metrics}
     record.update(wall_time_s=result.wall_time_s, events=result.events_processed, version=result.version,
                   code=result.code)
     return record

@@ -93,6 +93,9 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     # Used only by leader_wait = "stretch", added after the "depth" runs of robust_leader.toml.
     ("leader.stretch_slow_fraction", 0.95, ()),
     ("leader.stretch_stop_fraction", 0.99, ()),
+    # The plug-in seams (netswarm.plugins), at the paper's controller and no extra metrics.
+    ("motion.controller", {"kind": "paper"}, ()),
+    ("run.metrics", [], ()),
 )
 
 
