@@ -32,8 +32,8 @@ explore: $(STAMP)
 	HYPOTHESIS_PROFILE=explore $(BIN)/python -m pytest -q -p no:cacheprovider
 
 lint: $(STAMP)
-	$(BIN)/ruff check netswarm tests analysis
-	$(BIN)/mypy netswarm analysis
+	$(BIN)/ruff check netswarm tests analysis examples
+	$(BIN)/mypy netswarm analysis examples/plugins/netswarm_example_plugins
 
 bench: $(STAMP)
 	$(BIN)/python analysis/bench.py
