@@ -22,9 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from bench import large_case, paper_case
+from bench import large_case, paper_case  # the sibling script (its directory is on sys.path when run)
 
 from netswarm.record.mcap_sink import McapRecorder
 from netswarm.sim import run

@@ -21,7 +21,7 @@ from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
-from figures import Estimate, diff_ci, mean_ci, table_main  # the sibling script's statistics (t-based CIs)
+from netswarm.analysis.stats import Estimate, diff_ci, mean_ci, table_main
 
 Row = dict[str, Any]
 PATHS = ("line", "sine", "circle")

@@ -328,19 +328,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
-    # The figure code lives in the source tree's analysis/figures.py (not part of the installed package).
-    import importlib.util
+    from netswarm.analysis.figures import run_command
 
-    source = Path(__file__).resolve().parents[1] / "analysis" / "figures.py"
-    spec = importlib.util.spec_from_file_location("netswarm_analysis_figures", source)
-    if spec is None or spec.loader is None or not source.is_file():
-        print(f"netswarm: error: {source}: figure script not found (needs a source checkout)",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while the file executes
-    spec.loader.exec_module(module)
-    return int(module.run_command(args))
+    return run_command(args)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,11 +1,9 @@
-"""analysis/figures.py and ``netswarm figures``: the 95 % CI arithmetic, reading a store, and the CLI's
-one-line errors for a missing or empty store directory."""
+"""netswarm.analysis (stats, figures) and ``netswarm figures``: the 95 % CI arithmetic, reading a
+store, and the CLI's one-line errors for a missing or empty store directory."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 import typing
 from pathlib import Path
 from typing import Any
@@ -14,21 +12,15 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from netswarm.analysis import stats as ns_stats
 from netswarm.cli import main
 from netswarm.experiments.store import Store, metric_columns
 from netswarm.experiments.sweep import expand, parse_sweep
 from netswarm.metrics import RunMetrics
 
-_SOURCE = Path(__file__).resolve().parents[1] / "analysis" / "figures.py"
-_spec = importlib.util.spec_from_file_location("figures_under_test", _SOURCE)
-assert _spec is not None and _spec.loader is not None
-figures: Any = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = figures
-_spec.loader.exec_module(figures)
-
 
 def test_mean_ci_is_mean_plus_minus_t_standard_errors() -> None:
-    est = figures.mean_ci([1.0, 2.0, 3.0, 4.0])
+    est = ns_stats.mean_ci([1.0, 2.0, 3.0, 4.0])
     # sample std of 1..4 = sqrt(5/3); SE = std / 2; t(0.975, 3 dof) = 3.182
     assert est.mean == pytest.approx(2.5)
     assert est.ci == pytest.approx(3.1824 * math.sqrt(5.0 / 3.0) / 2.0, rel=1e-4)
@@ -37,24 +29,24 @@ def test_mean_ci_is_mean_plus_minus_t_standard_errors() -> None:
 
 def test_mean_ci_at_five_seeds_uses_t_2_776_not_1_96() -> None:
     values = [1.0, 2.0, 3.0, 4.0, 5.0]  # sample std sqrt(2.5)
-    est = figures.mean_ci(values)
+    est = ns_stats.mean_ci(values)
     assert est.ci == pytest.approx(2.7764 * math.sqrt(2.5) / math.sqrt(5.0), rel=1e-4)
-    assert figures.t95(4) == pytest.approx(2.776, abs=5e-4)
+    assert ns_stats.t95(4) == pytest.approx(2.776, abs=5e-4)
 
 
 def test_mean_ci_skips_nan_and_none_and_handles_tiny_samples() -> None:
-    est = figures.mean_ci([1.0, math.nan, None, 3.0])
+    est = ns_stats.mean_ci([1.0, math.nan, None, 3.0])
     assert (est.mean, est.n) == (pytest.approx(2.0), 2)
     assert est.ci == pytest.approx(12.7062 * math.sqrt(2.0) / math.sqrt(2.0), rel=1e-4)  # t, 1 dof
-    one = figures.mean_ci([5.0])
+    one = ns_stats.mean_ci([5.0])
     assert one.mean == 5.0 and math.isnan(one.ci) and one.n == 1
-    none = figures.mean_ci([math.nan])
+    none = ns_stats.mean_ci([math.nan])
     assert none.n == 0 and math.isnan(none.mean)
 
 
 def test_difference_of_independent_estimates_is_welchs_t_interval() -> None:
     a_vals, b_vals = [1.0, 2.0, 4.0, 7.0, 11.0], [3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 9.0]
-    d = figures.diff_ci(figures.mean_ci(a_vals), figures.mean_ci(b_vals))
+    d = ns_stats.diff_ci(ns_stats.mean_ci(a_vals), ns_stats.mean_ci(b_vals))
     a, b = np.array(a_vals), np.array(b_vals)
     va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
     dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
@@ -85,8 +77,8 @@ def test_store_rows_group_into_the_right_mean_and_ci_and_fig8_is_drawn(tmp_path:
                                                                         capsys: Any) -> None:
     times = {"line": [800.0, 900.0, 1000.0], "sine": [850.0, 850.0, 850.0]}
     _fig8_store(tmp_path / "stores" / "fig8.sqlite", times)
-    rows = figures.load_store(tmp_path / "stores" / "fig8.sqlite")
-    est = figures.group(rows, lambda r: r["params"]["path.kind"], "travel_time_s")
+    rows = ns_stats.load_store(tmp_path / "stores" / "fig8.sqlite")
+    est = ns_stats.group(rows, lambda r: r["params"]["path.kind"], "travel_time_s")
     assert est["line"].mean == pytest.approx(900.0)
     assert est["line"].ci == pytest.approx(4.3027 * 100.0 / math.sqrt(3.0), rel=1e-4)  # t, 2 dof
     assert est["sine"].ci == pytest.approx(0.0)
@@ -122,4 +114,4 @@ def test_figures_without_results_is_a_one_line_error_and_exit_2(tmp_path: Path, 
 ])
 def test_each_robust_leader_pacing_is_its_own_case_in_the_loss_figures(params: dict[str, Any], case: str):
     row = {"params": params, "strategy": params["leader.strategy"], "obstacle_clearance_min_m": math.nan}
-    assert figures.case_of(row) == case
+    assert ns_stats.case_of(row) == case

@@ -1,18 +1,10 @@
-"""analysis/robustness.py: the tables of the travel-start, staleness and leader-under-loss studies."""
+"""netswarm.analysis.robustness: the tables of the travel-start, staleness and leader-under-loss studies."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
 from typing import Any
 
-_DIR = Path(__file__).resolve().parents[1] / "analysis"
-sys.path.insert(0, str(_DIR))  # robustness.py imports its sibling figures.py
-_spec = importlib.util.spec_from_file_location("robustness_under_test", _DIR / "robustness.py")
-assert _spec is not None and _spec.loader is not None
-robustness: Any = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(robustness)
+from netswarm.analysis import robustness
 
 
 def _row(params: dict[str, Any], **metrics: Any) -> dict[str, Any]:
