@@ -14,14 +14,9 @@ Names are imported on first use, so ``import netswarm`` stays cheap for the comm
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
-try:
-    # The version lives in pyproject.toml only; an installed package reports it through its metadata.
-    __version__ = version("netswarm")
-except PackageNotFoundError:  # a source tree on sys.path that was never installed
-    __version__ = "0+unknown"
+from netswarm.version import __version__
 
 if TYPE_CHECKING:
     from netswarm.api import run

@@ -23,8 +23,8 @@ import threading
 from pathlib import Path
 from typing import IO, Any
 
-from netswarm import __version__
 from netswarm.config import Scenario, ScenarioError, load_scenario
+from netswarm.version import __version__
 
 __all__ = ["main"]
 

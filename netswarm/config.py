@@ -31,6 +31,7 @@ from netswarm.faults_config import (
     NoGpsError,
     UniformGpsError,
 )
+from netswarm.geometry.paths import build_path
 from netswarm.obstacles_config import ObstaclesConfig, check_obstacles
 from netswarm.plugins import CONTROLLERS, LATENCY_MODELS, LOSS_MODELS, METRICS
 from netswarm.schema import (
@@ -646,8 +647,6 @@ class Scenario(_Frozen):
                                  f"{len(listed) + drawn} robots, more than the {can_fail} that can fail "
                                  f"(swarm.n_robots = {n}{', less the leader' if can_fail < n else ''})")
         if self.obstacles.shapes:
-            from netswarm.geometry.paths import build_path  # geometry imports config: import on use
-
             check_obstacles(self.obstacles.shapes, self.path.source, self.deployment_radius_m(),
                             destination=tuple(build_path(self.path).destination))
         spacing = self.swarm.deploy_spacing_m

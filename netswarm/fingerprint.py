@@ -18,8 +18,8 @@ import functools
 import hashlib
 from pathlib import Path
 
-from netswarm import __version__
 from netswarm.plugins import installed_plugins
+from netswarm.version import __version__
 
 __all__ = ["code_fingerprint", "source_digest"]
 

@@ -25,7 +25,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from netswarm.geometry.obstacles import shape_from_config
+from netswarm.geometry.obstacles import Box, Cylinder, Shape, Sphere
 from netswarm.schema import Float, NonNegativeFloat, PositiveFloat, Vector3, _Frozen
 
 __all__ = [
@@ -47,6 +47,10 @@ class SphereObstacle(_Frozen):
     centre: Vector3
     radius_m: PositiveFloat
 
+    def shape(self) -> Shape:
+        """The geometric shape (``netswarm.geometry.obstacles``, which takes plain values)."""
+        return Sphere(np.asarray(self.centre, dtype=float), self.radius_m)
+
 
 class CylinderObstacle(_Frozen):
     """A vertical cylinder about ``centre``'s (x, y); capped to [z_min_m, z_max_m] where given."""
@@ -63,6 +67,11 @@ class CylinderObstacle(_Frozen):
             raise ValueError(f"z_max_m: must be > z_min_m ({self.z_min_m})")
         return self
 
+    def shape(self) -> Shape:
+        lo = -math.inf if self.z_min_m is None else self.z_min_m
+        hi = math.inf if self.z_max_m is None else self.z_max_m
+        return Cylinder(np.asarray(self.centre, dtype=float), self.radius_m, lo, hi)
+
 
 class BoxObstacle(_Frozen):
     """A box of edge lengths ``size_m`` about ``centre``, turned ``yaw_deg`` degrees about the vertical."""
@@ -71,6 +80,10 @@ class BoxObstacle(_Frozen):
     centre: Vector3
     size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
     yaw_deg: Float = 0.0
+
+    def shape(self) -> Shape:
+        return Box(np.asarray(self.centre, dtype=float), 0.5 * np.asarray(self.size_m, dtype=float),
+                   math.radians(self.yaw_deg))
 
 
 ObstacleConfig = Annotated[SphereObstacle | CylinderObstacle | BoxObstacle, Field(discriminator="kind")]
@@ -180,7 +193,7 @@ def check_obstacles(obstacles: tuple[ObstacleConfig, ...], source: Vector3, swar
         raise ValueError(f"swarm_extent_m: must be >= 0, got {swarm_extent_m}")
     src = np.asarray(source, dtype=float)
     for k, cfg in enumerate(obstacles):
-        shape = shape_from_config(cfg)
+        shape = cfg.shape()
         dist = float(shape.query(src)[0][0])
         if dist < swarm_extent_m:
             raise ValueError(f"{prefix}.{k}: covers the source (its surface is {max(dist, 0.0):.1f} m from "

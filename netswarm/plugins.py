@@ -20,13 +20,18 @@ only difference is where the registration comes from:
 The groups (:data:`GROUPS`):
 
 * ``netswarm.loss``: a loss model in the ``radio.loss`` chain (ns-3's chained propagation-loss models),
-  built as ``build(config, LossContext)`` into a :class:`netswarm.radio.loss.LossModel`;
-* ``netswarm.latency``: the ``radio.latency`` delay model, ``build(config, LatencyContext)`` into a
-  :class:`netswarm.radio.delay.DelayModel`;
+  built as ``build(config, netswarm.radio.loss.LossContext)`` into a ``netswarm.radio.loss.LossModel``;
+* ``netswarm.latency``: the ``radio.latency`` delay model, ``build(config,
+  netswarm.radio.delay.LatencyContext)`` into a ``netswarm.radio.delay.DelayModel``;
 * ``netswarm.controller``: the motion strategy of ``motion.controller`` (the paper's is ``paper``),
-  ``build(config, ControllerContext)`` into a :class:`netswarm.control.contract.Controller`;
-* ``netswarm.metric``: an extra metric of ``run.metrics``, ``build(config, MetricContext)`` into a
-  :class:`MetricConsumer` fed every control step's snapshot; its values join the run's result.
+  ``build(config, netswarm.control.contract.ControllerContext)`` into a
+  ``netswarm.control.contract.Controller``;
+* ``netswarm.metric``: an extra metric of ``run.metrics``, ``build(config,
+  netswarm.extra_metrics.MetricContext)`` into a ``netswarm.extra_metrics.MetricConsumer`` fed every
+  control step's snapshot; its values join the run's result.
+
+Each context lives with the concept it serves, so this module imports nothing but the schema base and
+the scenario schema can import it.
 Which plug-in distributions are installed is part of every result's code fingerprint
 (:mod:`netswarm.fingerprint`), so results of different plug-in versions are not mixed.
 """
@@ -38,70 +43,16 @@ import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar
+from typing import Any, Generic, TypeVar
 
 from pydantic import ValidationError
 
 from netswarm.schema import PluginConfig, format_validation_error
 
-if TYPE_CHECKING:
-    import numpy as np
-
-    from netswarm.config import Scenario
-    from netswarm.geometry.paths import Path
-    from netswarm.record.recorder import StepSnapshot
-
-__all__ = ["CONTROLLERS", "GROUPS", "LATENCY_MODELS", "LOSS_MODELS", "METRICS", "ControllerContext",
-           "LatencyContext", "LossContext", "MetricConsumer", "MetricContext", "Plugin", "PluginError",
+__all__ = ["CONTROLLERS", "GROUPS", "LATENCY_MODELS", "LOSS_MODELS", "METRICS", "Plugin", "PluginError",
            "Registry", "installed_plugins"]
 
 B = TypeVar("B", bound=Callable[..., Any])
-
-
-@dataclass(frozen=True)
-class LossContext:
-    """What a loss model's ``build(config, ctx)`` gets besides its config: the swarm's size, the radio
-    range Rc, the model's own random stream (``radio.loss.<index>``: switching another model on leaves its
-    draws unchanged) and the simulated clock (seconds), for models that change in time."""
-
-    n_robots: int
-    range_m: float
-    rng: np.random.Generator
-    clock: Callable[[], float]
-
-
-@dataclass(frozen=True)
-class LatencyContext:
-    """What a latency model's ``build(config, ctx)`` gets: its own random stream (``radio.latency``)."""
-
-    rng: np.random.Generator
-
-
-@dataclass(frozen=True)
-class ControllerContext:
-    """What a controller's ``build(config, ctx)`` gets: the whole scenario (Rd, Rc, V_max, the control
-    period...) and the preplanned path P (waypoints), which every robot knows (paper §II)."""
-
-    scenario: Scenario
-    path: Path
-
-
-@dataclass(frozen=True)
-class MetricContext:
-    """What a metric's ``build(config, ctx)`` gets: the scenario and the path, to judge by."""
-
-    scenario: Scenario
-    path: Path
-
-
-class MetricConsumer(Protocol):
-    """An extra metric: fed every control step's :class:`~netswarm.record.recorder.StepSnapshot` (ground
-    truth and belief, ``travelling`` telling whether the travel clock runs), it returns its values by name
-    at the end. A value the run leaves undefined is None (NaN is read as None), never a made-up number."""
-
-    def observe(self, snapshot: StepSnapshot) -> None: ...
-
-    def finish(self) -> Mapping[str, float | int | bool | None]: ...
 
 
 class PluginError(ValueError):

@@ -25,20 +25,20 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm import __version__
 from netswarm.config import Channel, NeighbourEstimate, Scenario, ScenarioError, StartRule, Strategy
 from netswarm.control.avoidance import BoundaryEvent
-from netswarm.control.contract import Controller
+from netswarm.control.contract import Controller, ControllerContext
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.control.obstacle_motion import ObstacleMotion
+from netswarm.extra_metrics import MetricConsumer, MetricContext
 from netswarm.fingerprint import code_fingerprint
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.hierarchy_metrics import HopMetricsAccumulator
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
-from netswarm.plugins import CONTROLLERS, METRICS, ControllerContext, MetricConsumer, MetricContext
+from netswarm.plugins import CONTROLLERS, METRICS
 from netswarm.protocol.election import ElectionState, step_election
 from netswarm.protocol.hello import broadcast_hello
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
@@ -51,6 +51,7 @@ from netswarm.radio.medium import ChannelCounters, Medium
 from netswarm.radio.packets import NO_HOP, Hello, Role
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
 from netswarm.rng import Streams
+from netswarm.version import __version__
 from netswarm.world.deployment import deploy, deploy_lattice, is_biconnected
 from netswarm.world.faults import clock_periods, fail_robots, gps_offsets
 from netswarm.world.kinematics import integrate_motion

@@ -22,7 +22,6 @@ from netswarm.geometry.obstacles import (
     obstacle_avoidance_efficiency,
     obstacles_from_config,
     segment_entry,
-    shape_from_config,
 )
 from netswarm.obstacles_config import (
     BoxObstacle,
@@ -289,7 +288,7 @@ def test_obstacles_config_parses_each_kind_by_discriminator():
     assert [type(s) for s in cfg.shapes] == [SphereObstacle, CylinderObstacle, BoxObstacle]
     assert cfg.detection_range_m == 260.0
     assert cfg.hand_rule is HandRule.LEFT
-    box = shape_from_config(cfg.shapes[2])
+    box = cfg.shapes[2].shape()
     assert isinstance(box, Box)
     np.testing.assert_allclose(box.half_m, [1.0, 2.0, 3.0])
     assert box.yaw_rad == pytest.approx(math.pi / 2)

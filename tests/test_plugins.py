@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from netswarm.config import BernoulliLoss, ScenarioError, parse_scenario
 from netswarm.experiments.sweep import expand, key_identity, parse_sweep
-from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS, LossContext, Plugin, PluginError, Registry
+from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS, Plugin, PluginError, Registry
+from netswarm.radio.loss import LossContext
 from netswarm.schema import PluginConfig, Probability
 from netswarm.sim import run
 

@@ -18,19 +18,32 @@ and the robots that declared arrival this round. The built-in ``paper`` controll
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.config import Scenario
 from netswarm.control.motion import ControlOutput
+from netswarm.geometry.paths import Path
 from netswarm.protocol.neighbours import TableView
 
-__all__ = ["Controller"]
+__all__ = ["Controller", "ControllerContext"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a controller's ``build(config, ctx)`` gets (netswarm.plugins): the whole scenario (Rd, Rc,
+    V_max, the control period...) and the preplanned path P (waypoints), which every robot knows
+    (paper §II)."""
+
+    scenario: Scenario
+    path: Path
 
 
 class Controller(Protocol):

@@ -58,7 +58,6 @@ from netswarm.config import ScenarioError, parse_scenario
 from netswarm.experiments.runner import result_record
 from netswarm.experiments.store import Store, results
 from netswarm.experiments.sweep import RunSpec, run_fingerprint
-from netswarm.geometry.obstacles import shape_from_config
 from netswarm.obstacles_config import ObstacleConfig
 from netswarm.rng import Streams
 
@@ -168,7 +167,7 @@ def _obstacle(rng: np.random.Generator, space: LayoutSpace, dims: int, foot: np.
 
 def _clear(shape: Mapping[str, Any], points: np.ndarray, margin_m: float) -> bool:
     """The obstacle keeps ``margin_m`` from the source and the destination."""
-    geo = shape_from_config(_obstacle_config(shape))
+    geo = _obstacle_config(shape).shape()
     dist = geo.query(points[[0, -1]])[0]
     return bool((dist >= margin_m).all())
 

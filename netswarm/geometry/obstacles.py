@@ -27,18 +27,17 @@ The efficiency helpers at the end are eqs. (10)-(11) for a circular obstacle. Ev
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:  # configs are only annotations here: obstacles_config imports this module at run time
-    from netswarm.obstacles_config import ObstacleConfig
-
 __all__ = [
     "Box",
     "Cylinder",
+    "HasShape",
     "NearestObstacle",
     "Obstacles",
     "SegmentHit",
@@ -49,7 +48,6 @@ __all__ = [
     "obstacle_avoidance_efficiency",
     "obstacles_from_config",
     "segment_entry",
-    "shape_from_config",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -292,20 +290,15 @@ class Obstacles:
 
 
 # --------------------------------------------------------------------------------------------- config
-def shape_from_config(cfg: ObstacleConfig) -> Shape:
-    """The geometric shape of one validated obstacle table (``netswarm.obstacles_config``)."""
-    centre = np.asarray(cfg.centre, dtype=float)
-    if cfg.kind == "sphere":
-        return Sphere(centre, cfg.radius_m)
-    if cfg.kind == "cylinder":
-        lo = -math.inf if cfg.z_min_m is None else cfg.z_min_m
-        hi = math.inf if cfg.z_max_m is None else cfg.z_max_m
-        return Cylinder(centre, cfg.radius_m, lo, hi)
-    return Box(centre, 0.5 * np.asarray(cfg.size_m, dtype=float), math.radians(cfg.yaw_deg))
+class HasShape(Protocol):
+    """An obstacle table (``netswarm.obstacles_config``) that knows its geometric shape."""
+
+    def shape(self) -> Shape: ...
 
 
-def obstacles_from_config(configs: tuple[ObstacleConfig, ...]) -> Obstacles:
-    return Obstacles(tuple(shape_from_config(c) for c in configs))
+def obstacles_from_config(configs: Iterable[HasShape]) -> Obstacles:
+    """The obstacle set of a scenario's validated ``obstacles.shapes``."""
+    return Obstacles(tuple(c.shape() for c in configs))
 
 
 # --------------------------------------------------------------------------------------------- eqs. (10)-(11)

@@ -10,14 +10,35 @@ given. All functions are pure numpy.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from netswarm.config import PathConfig, PathKind
+__all__ = ["Path", "PathSpec", "arc_length", "build_path", "progress_m", "resample"]
 
-__all__ = ["Path", "arc_length", "build_path", "progress_m", "resample"]
+
+class PathSpec(Protocol):
+    """What :func:`build_path` reads: the fields of ``netswarm.config.PathConfig`` (geometry takes plain
+    values and never imports the scenario schema)."""
+
+    @property
+    def kind(self) -> str: ...
+    @property
+    def length_m(self) -> float: ...
+    @property
+    def amplitude_m(self) -> float: ...
+    @property
+    def source(self) -> tuple[float, float, float]: ...
+    @property
+    def direction(self) -> tuple[float, float, float]: ...
+    @property
+    def waypoints(self) -> tuple[tuple[float, float, float], ...]: ...
+    @property
+    def waypoint_spacing_m(self) -> float: ...
+    @property
+    def arc_deg(self) -> float: ...
 
 FloatArray = NDArray[np.float64]
 
@@ -111,13 +132,13 @@ def _sine_cycle_length(wavelength: float, amplitude: float) -> float:
     return float(np.hypot(np.diff(x), np.diff(y)).sum())
 
 
-def _dense_curve(cfg: PathConfig) -> FloatArray:
+def _dense_curve(cfg: PathSpec) -> FloatArray:
     src = np.asarray(cfg.source, dtype=float)
     axis, lat = _frame(cfg.direction)
-    if cfg.kind is PathKind.LINE:
+    if cfg.kind == "line":
         t = np.linspace(0.0, cfg.length_m, 2)
         return src + t[:, None] * axis
-    if cfg.kind is PathKind.SINE:
+    if cfg.kind == "sine":
         if cfg.amplitude_m == 0.0:
             t = np.linspace(0.0, cfg.length_m, 2)
             return src + t[:, None] * axis
@@ -127,7 +148,7 @@ def _dense_curve(cfg: PathConfig) -> FloatArray:
         x = np.linspace(0.0, wavelength, _DENSE_POINTS)
         y = cfg.amplitude_m * np.sin(2.0 * np.pi * x / wavelength)
         return src + x[:, None] * axis + y[:, None] * lat
-    if cfg.kind is PathKind.CIRCLE:
+    if cfg.kind == "circle":
         # An arc of arc_deg degrees and arc length length_m through the source, centred to the lateral
         # side, leaving the source along ``direction``; at 360 the swarm goes round and back to S.
         sweep = np.deg2rad(cfg.arc_deg)
@@ -138,9 +159,9 @@ def _dense_curve(cfg: PathConfig) -> FloatArray:
     raise ValueError(f"path.kind: no dense curve for {cfg.kind}")
 
 
-def build_path(cfg: PathConfig) -> Path:
+def build_path(cfg: PathSpec) -> Path:
     """The waypoint sequence for a validated path configuration."""
-    if cfg.kind is PathKind.POLYLINE:
+    if cfg.kind == "polyline":
         pts = np.asarray(cfg.waypoints, dtype=float)
         return Path(waypoints=pts, length_m=arc_length(pts))
     dense = _dense_curve(cfg)

@@ -7,17 +7,27 @@ then its own event at its own time.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import ConstantLatency, ExponentialLatency, LatencyConfig, UniformLatency
-from netswarm.plugins import LATENCY_MODELS, LatencyContext, Plugin
+from netswarm.plugins import LATENCY_MODELS, Plugin
 
-__all__ = ["ConstantDelay", "DelayModel", "ExponentialDelay", "UniformDelay", "build_delay_model"]
+__all__ = ["ConstantDelay", "DelayModel", "ExponentialDelay", "LatencyContext", "UniformDelay",
+           "build_delay_model"]
 
 FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LatencyContext:
+    """What a latency model's ``build(config, ctx)`` gets (netswarm.plugins): its own random stream
+    (``radio.latency``)."""
+
+    rng: np.random.Generator
 
 
 class DelayModel(Protocol):

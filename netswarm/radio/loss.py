@@ -9,19 +9,21 @@ other robots — the medium hands them the already range-limited candidates.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import BernoulliLoss, DistanceLoss, GilbertElliottLoss, LossConfig, NoLoss
-from netswarm.plugins import LOSS_MODELS, LossContext, Plugin
+from netswarm.plugins import LOSS_MODELS, Plugin
 
 __all__ = [
     "BernoulliLossModel",
     "DistanceLossModel",
     "GilbertElliottLossModel",
     "LossChain",
+    "LossContext",
     "LossModel",
     "UniformStream",
     "WindowedLossModel",
@@ -54,6 +56,19 @@ class UniformStream:
             i = 0
         self._i = i + k
         return self._buf[i : i + k]
+
+
+@dataclass(frozen=True)
+class LossContext:
+    """What a loss model's ``build(config, ctx)`` gets besides its config (netswarm.plugins): the swarm's
+    size, the radio range Rc, the model's own random stream (``radio.loss.<index>``: switching another
+    model on leaves its draws unchanged) and the simulated clock (seconds), for models that change in
+    time."""
+
+    n_robots: int
+    range_m: float
+    rng: np.random.Generator
+    clock: Callable[[], float]
 
 
 class LossModel(Protocol):

@@ -58,7 +58,6 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import FrameTransform, Log, LogLevel, Quaternion, Timestamp, Vector3
 from numpy.typing import NDArray
 
-from netswarm import __version__
 from netswarm.config import Scenario
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
@@ -87,6 +86,7 @@ from netswarm.record.schemas import (
     TABLE_T,
 )
 from netswarm.record.streams import GuardedFile, LogHistory, PacketLog, json_safe, scenario_toml
+from netswarm.version import __version__
 
 __all__ = ["EPOCH_NS", "LiveOptions", "McapRecorder", "RecordingError", "incomplete_path", "to_ns"]
 

@@ -30,10 +30,10 @@ from mcap.records import Attachment, Channel, Chunk, DataEnd, Footer, Header, Me
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from netswarm import __version__
 from netswarm.outputs import new_file_mode
 from netswarm.record.errors import LogError, RecordingError
 from netswarm.record.schemas import MCAP_MAGIC, RECOVERY_RECORD, START_RECORD
+from netswarm.version import __version__
 
 __all__ = ["Recovery", "default_output", "recover"]
 

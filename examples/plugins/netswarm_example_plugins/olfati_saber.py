@@ -43,9 +43,10 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
 
+from netswarm.control.contract import ControllerContext
 from netswarm.control.forces import sum_by_owner
 from netswarm.control.motion import ControlOutput, advance_waypoints
-from netswarm.plugins import ControllerContext, Plugin
+from netswarm.plugins import Plugin
 from netswarm.protocol.neighbours import TableView
 from netswarm.schema import Float, PluginConfig, PositiveFloat
 

@@ -23,7 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ndtr
 
-from netswarm.plugins import LossContext, Plugin
+from netswarm.plugins import Plugin
+from netswarm.radio.loss import LossContext
 from netswarm.schema import Float, NonNegativeFloat, PluginConfig, PositiveFloat
 
 
