@@ -58,3 +58,16 @@ def test_every_readme_sweep_file_validates_every_point(text: str) -> None:
     # The README's sweep file lives in scenarios/sweeps/ ("relative to the sweep file").
     sweep = parse_sweep(tomllib.loads(text), base_dir=ROOT / "scenarios" / "sweeps")
     assert len(expand(sweep, check=check_runnable)) > 0
+
+
+def test_the_readme_module_map_lists_every_module_and_no_other() -> None:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start = text.index("```\nnetswarm/\n")
+    block = text[start:text.index("```", start + 4)]
+    listed = set(re.findall(r"^  ([\w/]+\.py)", block, re.M))
+    package = ROOT / "netswarm"
+    # A subpackage's __init__.py is its docstring; every other module has its line.
+    modules = {p.relative_to(package).as_posix() for p in package.rglob("*.py")
+               if p.name != "__init__.py" or p.parent == package}
+    assert sorted(modules - listed) == [], "modules missing from the README's module map"
+    assert sorted(listed - modules) == [], "the README's module map names modules that do not exist"
