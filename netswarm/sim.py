@@ -35,9 +35,7 @@ from netswarm.extra_metrics import MetricConsumer, MetricContext
 from netswarm.fingerprint import code_fingerprint
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
-from netswarm.hierarchy_metrics import HopMetricsAccumulator
-from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
-from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.metrics import RunMetrics
 from netswarm.plugins import CONTROLLERS, METRICS
 from netswarm.protocol.election import ElectionState, step_election
 from netswarm.protocol.hello import broadcast_hello
@@ -51,6 +49,7 @@ from netswarm.radio.medium import ChannelCounters, Medium
 from netswarm.radio.packets import NO_HOP, Hello, Role
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
 from netswarm.rng import Streams
+from netswarm.run_metrics import RunMetricsObserver, StepFacts
 from netswarm.version import __version__
 from netswarm.world.deployment import deploy, deploy_lattice, is_biconnected
 from netswarm.world.faults import clock_periods, fail_robots, gps_offsets
@@ -109,7 +108,7 @@ class SwarmRun:
         self.n = n
         streams = Streams(seed)
         self.path = build_path(scenario.path)
-        rd, rc = scenario.motion.desired_distance_m, scenario.radio.range_m
+        rc = scenario.radio.range_m
         if scenario.swarm.deployment == "lattice":
             positions = deploy_lattice(n, dims=scenario.swarm.dimensions, source=self.path.source,
                                        spacing_m=scenario.deployment_spacing_m())
@@ -148,7 +147,6 @@ class SwarmRun:
         self.controller: Controller
         self.leader = -1
         self.hierarchy: HopIndexProtocol | None = None
-        self.hop_metrics: HopMetricsAccumulator | None = None
         lc = scenario.leader
         if lc.strategy is Strategy.LEADERLESS:
             # The motion strategy the scenario names (the paper's Table II by default, or a plug-in's).
@@ -168,21 +166,18 @@ class SwarmRun:
             self.role[self.leader] = int(Role.LEADER)
             self.controller = FollowerController(scenario, self.path, self.leader, self.hop,
                                                  tail=self.hierarchy.tail, stretch=self.hierarchy.stretch_m)
-            self.hop_metrics = HopMetricsAccumulator(n, self.leader, self.path)
         self.claim_leader = np.full(n, -1, dtype=np.int64)
         self.claim_epoch = np.zeros(n, dtype=np.int64)
         self.avoid: ObstacleMotion | None = None
         self.election: ElectionState | None = None
-        self.obstacle_metrics: ObstacleMetricsAccumulator | None = None
         if scenario.obstacles.shapes:
             # §III-C: Table IV on top of the controller; a leaderless swarm elects temporary leaders.
-            obstacles = obstacles_from_config(scenario.obstacles.shapes)
-            self.avoid = ObstacleMotion(scenario, self.path, obstacles)
-            self.obstacle_metrics = ObstacleMetricsAccumulator.for_scenario(scenario, obstacles)
+            self.avoid = ObstacleMotion(scenario, self.path, obstacles_from_config(scenario.obstacles.shapes))
             if lc.strategy is Strategy.LEADERLESS:
                 self.election = ElectionState.empty(n)
                 self.controller = RoleController(scenario, self.path, self.hop)
-        self.metrics = MetricsAccumulator(n, rc, rd, scenario.motion.control_period_s)
+        # Every built-in metric, judged on ground truth (the same observer the log reader feeds).
+        self.observer = RunMetricsObserver(scenario, self.path, self.leader)
         # Extra metrics (run.metrics): consumers of every control step's snapshot (netswarm.plugins).
         self.extra_metrics: list[tuple[str, MetricConsumer]] = [
             (m.kind, METRICS.get(m.kind).build(m, MetricContext(scenario, self.path)))
@@ -347,8 +342,7 @@ class SwarmRun:
                 self._event(now, kind, {"robot": r, "leader": int(e.leader[r]),
                                                   "epoch": int(max(e.epoch[r], e.done[r])),
                                                   "was_leader": bool(was_leader[r])})
-        assert self.obstacle_metrics is not None
-        self.obstacle_metrics.observe_election(
+        self.observer.observe_election(
             now, claimed=int(res.claimed.shape[0]), role=self.role, alive=alive,
             released=bool(was_leader[res.released].any()))
         return np.flatnonzero(leaders)
@@ -356,7 +350,7 @@ class SwarmRun:
     def _avoid(self, now: float, out: ControlOutput, believed: FloatArray,
                walkers: IntArray) -> ControlOutput:
         """Table IV's motion: walkers go round obstacles, everyone is held off them."""
-        assert self.avoid is not None and self.obstacle_metrics is not None
+        assert self.avoid is not None
         ctrl = self.controller
         assert isinstance(ctrl, LeaderlessController)  # obstacles run the paper's controller (validated)
         out, events = self.avoid.adjust(out, believed, ctrl, walkers, self.world.alive)
@@ -365,9 +359,9 @@ class SwarmRun:
                 "robot": ev.robot, "obstacle": ev.obstacle, "point": [float(v) for v in ev.point],
                 "along": [float(v) for v in ev.along]})
             if ev.event is BoundaryEvent.HIT:
-                self.obstacle_metrics.on_hit(ev.robot, ev.obstacle, ev.point, self.world.odometer_m)
+                self.observer.on_hit(ev.robot, ev.obstacle, ev.point, self.world.odometer_m)
             elif ev.event is BoundaryEvent.RESUME:
-                self.obstacle_metrics.on_resume(ev.robot, ev.point, ev.along, self.world.odometer_m)
+                self.observer.on_resume(ev.robot, ev.point, ev.along, self.world.odometer_m)
         return out
 
     # ------------------------------------------------------------------------------- the step
@@ -402,9 +396,6 @@ class SwarmRun:
         world.set_velocity(out.velocity)
         pairs = self.medium.refresh(world.pos, world.vel, world.alive, now)
         src, dst, dist = pairs.true_pairs(sc.radio.range_m)
-        if self.hop_metrics is not None:
-            self.hop_metrics.observe(now, self.hop, world.alive, src, dst, world.pos,
-                                     travelling=self.travelling)
 
         if out.newly_arrived.shape[0]:
             self.arrival_s[out.newly_arrived] = now - self.travel_start_s
@@ -412,17 +403,11 @@ class SwarmRun:
                 self.rec.on_run_event(now, "arrived",
                                       {"robot": r, "travel_time_s": now - self.travel_start_s})
 
-        connected = True
-        if self.travelling:
-            d = np.take(world.pos, view.owner, axis=0) - np.take(world.pos, view.neighbour, axis=0)
-            connected = self.metrics.observe(
-                alive=world.alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
-                table_keys=view.keys(self.n), table_age_s=now - view.heard_at_s,
-                table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)), velocity=out.velocity,
-                moving=world.alive & ~self.controller.arrived)
-        if self.travelling and self.obstacle_metrics is not None:  # after self.metrics: it reads its counts
-            self.obstacle_metrics.observe(world.pos, world.alive, world.odometer_m, self.controller.arrived,
-                                          self.metrics)
+        connected = self.observer.observe(StepFacts(
+            t_s=now, travelling=self.travelling, position=world.pos, velocity=out.velocity, alive=world.alive,
+            arrived=self.controller.arrived, hop_index=self.hop, role=self.role, odometer_m=world.odometer_m,
+            src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a), table_keys=view.keys(self.n),
+            table_heard_s=view.heard_at_s))
         if self.rec.wants_steps() or self.extra_metrics:
             snap = StepSnapshot(
                 t_s=now, travelling=self.travelling, true_position=world.pos.copy(),
@@ -505,23 +490,16 @@ class SwarmRun:
     def metrics_so_far(self, counters: ChannelCounters) -> RunMetrics:
         """The run's metrics as of its last control step (the same folding at the end and mid-run)."""
         world = self.world
-        alive = world.alive
         pairs = self.medium.pairs
         assert pairs is not None
         src, dst, _ = pairs.true_pairs(self.sc.radio.range_m)
-        return fold_run(
-            self.metrics, n_robots=self.n, path=self.path, range_m=self.sc.radio.range_m,
-            init_time_s=self.travel_start_s, init_biconnected=self.init_biconnected, alive=alive,
-            src=src, dst=dst, true_pos=world.pos, start_pos=self.start_pos, odometer_m=world.odometer_m,
-            arrival_s=self.arrival_s,
-            counters=counters,
+        return self.observer.fold(
+            alive=world.alive, src=src, dst=dst, position=world.pos, odometer_m=world.odometer_m,
+            start_position=self.start_pos, init_time_s=self.travel_start_s,
+            init_biconnected=self.init_biconnected, arrival_s=self.arrival_s, counters=counters,
             # The last control step, not env.now: HELLO processes wake once more before they stop.
             sim_time_s=self.end_s if self.done else self.last_step_s, timed_out=self.timed_out,
-            strategy=str(self.sc.leader.strategy), leader_id=self.leader,
-            start_skew_s=self.all_started_s - self.travel_start_s,
-            **(self.hop_metrics.finish() if self.hop_metrics is not None else {}),
-            **(self.obstacle_metrics.finish() if self.obstacle_metrics is not None else {}),
-        )
+            start_skew_s=self.all_started_s - self.travel_start_s)
 
     def extra_metrics_so_far(self) -> dict[str, float | int | bool | None]:
         """The extra metrics' values by name (NaN read as None: undefined is absent)."""

@@ -163,7 +163,9 @@ def test_a_robots_hop_index_tail_and_stretch_depend_only_on_its_own_table(i, rul
 
 # Modules that hold or compute ground truth: a robot's code must not import them.
 GROUND_TRUTH = ("netswarm.world", "netswarm.radio.medium", "netswarm.metrics", "netswarm.hierarchy_metrics",
-                "netswarm.obstacle_metrics", "netswarm.sim", "netswarm.record", "netswarm.experiments")
+                "netswarm.obstacle_metrics", "netswarm.run_metrics", "netswarm.extra_metrics",
+                "netswarm.flocking_metrics", "netswarm.sim", "netswarm.simulation", "netswarm.api",
+                "netswarm.record", "netswarm.experiments")
 
 
 def _imports(path: Path) -> set[str]:

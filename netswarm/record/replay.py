@@ -30,11 +30,9 @@ import numpy as np
 from mcap.reader import make_reader
 from numpy.typing import NDArray
 
-from netswarm.config import Scenario, StartRule, Strategy, parse_scenario
-from netswarm.geometry.obstacles import obstacles_from_config
+from netswarm.config import ConstantLatency, Scenario, StartRule, Strategy, parse_scenario
 from netswarm.geometry.paths import build_path
-from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
-from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.metrics import RunMetrics
 from netswarm.radio.medium import ChannelCounters, candidate_pairs
 from netswarm.radio.packets import Role
 from netswarm.record.errors import LogError
@@ -52,11 +50,13 @@ from netswarm.record.schemas import (
     START_RECORD,
     TABLE_COLUMNS,
 )
+from netswarm.run_metrics import RunMetricsObserver, StepFacts
 
 __all__ = ["UNKNOWN_BEFORE_END", "LogInfo", "LogMetrics", "info", "metrics_from_log", "read_metadata"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
 
 
 def _reason(path: Path, err: Exception) -> str:
@@ -272,15 +272,12 @@ def _messages(path: Path, topics: list[str]) -> Iterator[tuple[str, bytes]]:
             yield channel.topic, message.data
 
 
-class _ObstacleReplay:
-    """Feeds :class:`ObstacleMetricsAccumulator` as the run did: election rounds and walk events of a
-    control step (logged before its robot states) are applied when that step's states arrive."""
+class _StepEvents:
+    """A control step's election rounds and walk events, logged before its robot states, handed to the
+    metrics observer when that step's states arrive — in the order the run handed them over."""
 
     def __init__(self, sc: Scenario) -> None:
-        self.acc: ObstacleMetricsAccumulator | None = None
-        self.election = sc.leader.strategy is Strategy.LEADERLESS
-        if sc.obstacles.shapes:
-            self.acc = ObstacleMetricsAccumulator.for_scenario(sc, obstacles_from_config(sc.obstacles.shapes))
+        self.election = sc.leader.strategy is Strategy.LEADERLESS and bool(sc.obstacles.shapes)
         self.claims = 0
         self.released = False
         self.walks: list[tuple[str, dict[str, Any]]] = []
@@ -293,47 +290,39 @@ class _ObstacleReplay:
         elif kind in ("walk_hit", "walk_resume"):
             self.walks.append((kind, d))
 
-    def step(self, t_s: float, pos: FloatArray, alive: NDArray[np.bool_], rows: Any,
-             stability: MetricsAccumulator) -> None:
-        acc = self.acc
-        if acc is None:
-            return
+    def apply(self, observer: RunMetricsObserver, t_s: float, role: IntArray, alive: BoolArray,
+              odometer_m: FloatArray) -> None:
         if self.election:
-            acc.observe_election(t_s, claimed=self.claims, role=np.asarray(rows["role"], dtype=np.int64),
-                                 alive=alive, released=self.released)
-        odometer = np.array(rows["odometer_m"])
+            observer.observe_election(t_s, claimed=self.claims, role=role, alive=alive,
+                                      released=self.released)
         for kind, d in self.walks:
             if kind == "walk_hit":
-                acc.on_hit(int(d["robot"]), int(d["obstacle"]), np.array(d["point"]), odometer)
+                observer.on_hit(int(d["robot"]), int(d["obstacle"]), np.array(d["point"]), odometer_m)
             else:
-                acc.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]), odometer)
-        acc.observe(pos, alive, odometer, np.asarray(rows["arrived"], dtype=bool), stability)
+                observer.on_resume(int(d["robot"]), np.array(d["point"]), np.array(d["along"]), odometer_m)
         self.claims, self.released, self.walks = 0, False, []
-
-    def finish(self) -> dict[str, Any]:
-        return self.acc.finish() if self.acc is not None else {}
 
 
 def metrics_from_log(path: Path) -> LogMetrics:
-    """Every RunMetrics field of the run recorded in ``path``, from its messages alone."""
+    """Every RunMetrics field of the run recorded in ``path``, from its messages alone: the log's steps
+    and events fed to the same :class:`~netswarm.run_metrics.RunMetricsObserver` the run fed."""
     meta = read_metadata(path)
     sc: Scenario = parse_scenario(json.loads(meta["scenario_json"]))
-    n, rc, rd = sc.swarm.n_robots, sc.radio.range_m, sc.motion.desired_distance_m
-    acc = MetricsAccumulator(n, rc, rd, sc.motion.control_period_s)
-    hop_acc: Any = None
-    leader = -1
+    n, rc = sc.swarm.n_robots, sc.radio.range_m
+    sc_path = build_path(sc.path)
+    observer: RunMetricsObserver | None = None
     tables = _Tables(n)
-    channel = _Channel(sc.radio.latency.kind == "constant")
+    channel = _Channel(isinstance(sc.radio.latency, ConstantLatency))
     pair_radius = float("nan")
     travel_start_s, init_bic = float("nan"), False
     skew_s = float("nan")
     arrival_s = np.full(n, np.nan)
     last: _State | None = None
-    last_pairs: Any = None
+    last_links: tuple[IntArray, IntArray] | None = None
     start_pos = np.zeros((n, 3))
     steps = 0
     ended = False
-    obs = _ObstacleReplay(sc)
+    pending = _StepEvents(sc)
     for topic, data in _messages(path, ["/events", "/radio/packets", "/tables/changes", "/robots/state"]):
         if topic == "/radio/packets":
             channel.apply(_columns(data, PACKET_COLUMNS)[1])
@@ -353,44 +342,47 @@ def metrics_from_log(path: Path) -> LogMetrics:
             elif kind == "end":
                 ended = True
             else:
-                obs.event(kind, d)
+                pending.event(kind, d)
         else:
             st = _state(data, n)
             channel.settle(st.t_s)
             rows = st.rows
-            if steps == 0 and sc.leader.strategy is not Strategy.LEADERLESS:
-                from netswarm.hierarchy_metrics import HopMetricsAccumulator
-
-                leaders = np.flatnonzero(rows["role"] == int(Role.LEADER))
-                leader = int(leaders[0]) if leaders.shape[0] else -1
-                hop_acc = HopMetricsAccumulator(n, leader, build_path(sc.path))
+            role = rows["role"].astype(np.int64)
+            if observer is None:
+                leaders = np.flatnonzero(role == int(Role.LEADER))
+                fixed = sc.leader.strategy is not Strategy.LEADERLESS and leaders.shape[0] > 0
+                observer = RunMetricsObserver(sc, sc_path, int(leaders[0]) if fixed else -1)
             steps += 1
             pos = np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1)
             vel = np.stack((rows["vx_mps"], rows["vy_mps"], rows["vz_mps"]), axis=1)
             alive = rows["alive"].astype(bool)
+            odometer = np.array(rows["odometer_m"])
             pairs = candidate_pairs(pos, vel, st.t_s, pair_radius)
             src, dst, dist = pairs.true_pairs(rc)
-            if hop_acc is not None:
-                hop_acc.observe(st.t_s, rows["hop_index"].astype(np.int64), alive, src, dst, pos,
-                                travelling=st.travelling)
             if st.travelling:
-                owner, nbr = tables.keys // n, tables.keys % n
-                d = np.take(pos, owner, axis=0) - np.take(pos, nbr, axis=0)
-                acc.observe(alive=alive, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
-                            table_keys=tables.keys, table_age_s=st.t_s - tables.heard,
-                            table_true_dist=np.sqrt(np.einsum("ij,ij->i", d, d)), velocity=vel,
-                            moving=alive & ~rows["arrived"].astype(bool))
-                obs.step(st.t_s, pos, alive, rows, acc)  # after acc, as in the run: it reads acc's counts
+                pending.apply(observer, st.t_s, role, alive, odometer)
+            observer.observe(StepFacts(
+                t_s=st.t_s, travelling=st.travelling, position=pos, velocity=vel, alive=alive,
+                arrived=rows["arrived"].astype(bool), hop_index=rows["hop_index"].astype(np.int64),
+                role=role, odometer_m=odometer, src=src, dst=dst, dist=dist, near_dist=np.sqrt(pairs.a),
+                table_keys=tables.keys, table_heard_s=tables.heard))
             if not st.travelling:
                 start_pos = pos  # the last untravelled step is the one travel started at
-            last, last_pairs = st, pairs
-    if last is None:
+            last, last_links = st, (src, dst)
+    if last is None or observer is None or last_links is None:
         raise LogError(f"{path}: no control steps recorded")
     channel.settle(last.t_s, final=True)
     if sc.run.start is StartRule.ORACLE and not math.isnan(travel_start_s):
         skew_s = 0.0  # the oracle starts everyone at once and logs no all_started event
-    metrics = _finish(sc, acc, hop_acc, leader, channel.c, last, last_pairs, start_pos, travel_start_s,
-                      init_bic, arrival_s, {**obs.finish(), "start_skew_s": skew_s})
+    rows = last.rows
+    alive = rows["alive"].astype(bool)
+    all_done = last.travelling and bool((rows["arrived"].astype(bool) | ~alive).all())
+    metrics = observer.fold(
+        alive=alive, src=last_links[0], dst=last_links[1],
+        position=np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1),
+        odometer_m=np.array(rows["odometer_m"]), start_position=start_pos, init_time_s=travel_start_s,
+        init_biconnected=init_bic, arrival_s=arrival_s, counters=channel.c, sim_time_s=last.t_s,
+        timed_out=not all_done, start_skew_s=skew_s)
     unknown: tuple[str, ...] = ()
     if not ended:
         # The log stops before the run did: what the run came to (arrivals, T, state at the end) is not
@@ -400,25 +392,6 @@ def metrics_from_log(path: Path) -> LogMetrics:
         nans: dict[str, Any] = {k: math.nan for k in unknown if k in floats}
         metrics = replace(metrics, **nans)
     return LogMetrics(metrics, channel.c, meta, meta.get("complete") == "true", steps, unknown, last.t_s)
-
-
-def _finish(sc: Scenario, acc: MetricsAccumulator, hop_acc: Any, leader: int, ctr: ChannelCounters,
-            last: _State, pairs: Any, start_pos: FloatArray, travel_start_s: float, init_bic: bool,
-            arrival_s: FloatArray, extra: dict[str, Any]) -> RunMetrics:
-    """The same folding as ``netswarm.sim.SwarmRun.metrics_so_far``, from the last logged step."""
-    rows = last.rows
-    alive = rows["alive"].astype(bool)
-    src, dst, _ = pairs.true_pairs(sc.radio.range_m)
-    all_done = last.travelling and bool((rows["arrived"].astype(bool) | ~alive).all())
-    return fold_run(
-        acc, n_robots=sc.swarm.n_robots, path=build_path(sc.path), range_m=sc.radio.range_m,
-        init_time_s=travel_start_s, init_biconnected=init_bic, alive=alive, src=src, dst=dst,
-        true_pos=np.stack((rows["x_m"], rows["y_m"], rows["z_m"]), axis=1), start_pos=start_pos,
-        odometer_m=np.array(rows["odometer_m"]), arrival_s=arrival_s, counters=ctr,
-        sim_time_s=last.t_s, timed_out=not all_done, strategy=str(sc.leader.strategy), leader_id=leader,
-        **(hop_acc.finish() if hop_acc is not None else {}),
-        **extra,
-    )
 
 
 # ------------------------------------------------------------------------------------ info
