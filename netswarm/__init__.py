@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from netswarm.api import run
     from netswarm.config import Scenario, ScenarioError, load_scenario
     from netswarm.metrics import RunMetrics
-    from netswarm.sim import RunResult
+    from netswarm.result import RunResult
     from netswarm.simulation import Simulation, SimulationEnded, SwarmState
 
 # Public name -> the module that defines it.
@@ -31,7 +31,7 @@ _HOMES = {
     "Scenario": "netswarm.config",
     "ScenarioError": "netswarm.config",
     "run": "netswarm.api",
-    "RunResult": "netswarm.sim",
+    "RunResult": "netswarm.result",
     "RunMetrics": "netswarm.metrics",
     "Simulation": "netswarm.simulation",
     "SimulationEnded": "netswarm.simulation",

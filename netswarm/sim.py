@@ -18,81 +18,50 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm.config import Channel, NeighbourEstimate, Scenario, ScenarioError, StartRule, Strategy
+from netswarm.build import (
+    SETTLED_FRACTION,
+    build_medium,
+    build_roles,
+    build_start,
+    deploy_swarm,
+    hello_timing,
+    neighbour_tables,
+)
+from netswarm.config import NeighbourEstimate, Scenario
 from netswarm.control.avoidance import BoundaryEvent
-from netswarm.control.contract import Controller, ControllerContext
-from netswarm.control.follower import FollowerController, RoleController
+from netswarm.control.contract import Controller
+from netswarm.control.follower import RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
-from netswarm.control.obstacle_motion import ObstacleMotion
 from netswarm.extra_metrics import MetricConsumer, MetricContext
-from netswarm.fingerprint import code_fingerprint
-from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
-from netswarm.plugins import CONTROLLERS, METRICS
-from netswarm.protocol.election import ElectionState, step_election
+from netswarm.plugins import METRICS
+from netswarm.protocol.election import step_election
 from netswarm.protocol.hello import broadcast_hello
-from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
-from netswarm.protocol.neighbours import NeighbourTables, TableView
-from netswarm.protocol.start import StartProtocol
-from netswarm.radio.delay import build_delay_model
-from netswarm.radio.jamming import JammedRegions
-from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
-from netswarm.radio.medium import ChannelCounters, Medium
+from netswarm.protocol.neighbours import TableView
+from netswarm.radio.medium import ChannelCounters, PairSet
 from netswarm.radio.packets import NO_HOP, Hello, Role
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
+from netswarm.result import RESERVED_NAMES, RunResult, describe
 from netswarm.rng import Streams
 from netswarm.run_metrics import RunMetricsObserver, StepFacts
-from netswarm.version import __version__
-from netswarm.world.deployment import deploy, deploy_lattice, is_biconnected
-from netswarm.world.faults import clock_periods, fail_robots, gps_offsets
+from netswarm.world.deployment import is_biconnected
+from netswarm.world.faults import fail_robots, gps_offsets
 from netswarm.world.kinematics import integrate_motion
 from netswarm.world.state import WorldState
 
-__all__ = ["RunResult", "SwarmRun", "describe", "run"]
+__all__ = ["RunResult", "SwarmRun", "describe", "run"]  # RunResult and describe: netswarm.result
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 ProgressFn = Callable[[float, float], None]
-
-# Ideal information (``radio.channel = "ideal"``): every HELLO goes out this long before a control round,
-# so what a table holds at the round is the neighbours' state of a microsecond ago.
-IDEAL_LEAD_S = 1e-6
-
-# Names an extra metric may not take: the built-in metrics' and the result record's own.
-RESERVED_NAMES = frozenset({f.name for f in fields(RunMetrics)}
-                           | {"wall_time_s", "events", "version", "code"})
-
-# A robot has settled when its speed is at most this fraction of V_max (both start rules).
-SETTLED_FRACTION = 0.1
-
-
-@dataclass(frozen=True)
-class RunResult:
-    scenario: Scenario
-    seed: int
-    metrics: RunMetrics
-    counters: ChannelCounters
-    wall_time_s: float
-    events_processed: int
-    final_positions: np.ndarray = field(repr=False)
-    arrival_times_s: np.ndarray = field(repr=False)
-    version: str = __version__
-    # Which simulator code made it (netswarm.fingerprint): results of other code are not mixed in.
-    code: str = field(default_factory=code_fingerprint)
-    # Protocol events (travel start, claims, releases, walks, failures): (t_s, kind, data), in order.
-    events: tuple[tuple[float, str, dict[str, Any]], ...] = field(default=(), repr=False)
-    # Values of the scenario's extra metrics (run.metrics), by name; None where undefined.
-    extra_metrics: dict[str, float | int | bool | None] = field(default_factory=dict)
-
 
 class SwarmRun:
     """Mutable state of one run and its event loop; driven by :func:`run` to the end, or event by event by
@@ -107,75 +76,22 @@ class SwarmRun:
         n = scenario.swarm.n_robots
         self.n = n
         streams = Streams(seed)
+        # ---- the parts (netswarm.build), each from its own table and random stream
         self.path = build_path(scenario.path)
-        rc = scenario.radio.range_m
-        if scenario.swarm.deployment == "lattice":
-            positions = deploy_lattice(n, dims=scenario.swarm.dimensions, source=self.path.source,
-                                       spacing_m=scenario.deployment_spacing_m())
-        else:
-            try:
-                positions = deploy(n, dims=scenario.swarm.dimensions, source=self.path.source,
-                                   spacing_m=scenario.deployment_spacing_m(), range_m=rc,
-                                   rng=streams.generator("deployment"))
-            except RuntimeError as err:  # no biconnected draw: the scenario's, not the simulator's fault
-                raise ScenarioError(str(err)) from None
-        self.world = WorldState(positions)
+        self.world = WorldState(deploy_swarm(scenario, self.path, streams))
         self.env = simpy.Environment()
-        ideal = scenario.radio.channel is Channel.IDEAL
-        control_period_s = scenario.motion.control_period_s
-        # Ideal information: an entry lapses at the first round that did not refresh it.
-        self.tables = NeighbourTables(n, control_period_s if ideal else scenario.radio.neighbour_timeout_s)
-        loss_rngs = {f"radio.loss.{i}": streams.generator(f"radio.loss.{i}")
-                     for i in range(len(scenario.radio.loss))}
-        loss = build_loss_chain(scenario.radio.loss, n_robots=n, range_m=rc, rng_for=loss_rngs)
-        faults = scenario.faults
-        if faults.loss_bursts:
-            loss = LossChain([*loss.models, WindowedLossModel(
-                [(b.start_s, b.end_s, b.p) for b in faults.loss_bursts], self.travel_clock_s,
-                streams.generator("faults.loss_bursts"))])
-        self.medium = Medium(
-            self.env, range_m=rc, max_speed_mps=scenario.motion.v_max_mps,
-            period_s=scenario.motion.control_period_s, loss=loss,
-            delay=build_delay_model(scenario.radio.latency, streams.generator("radio.latency")),
-            deliver=self.tables.receive,
-            jam=JammedRegions(faults.jammed, dims=scenario.swarm.dimensions, clock=self.travel_clock_s),
-        )
+        self.tables = neighbour_tables(scenario)
+        self.medium = build_medium(self.env, scenario, streams, self.tables, self.travel_clock_s)
         self.medium.observer = recorder.medium_observer()
-        self.role = np.full(n, int(Role.LEADERLESS), dtype=np.int64)
-        self.hop = np.full(n, NO_HOP, dtype=np.int64)
-        self.leader_seq = np.full(n, -1, dtype=np.int64)
-        self.controller: Controller
-        self.leader = -1
-        self.hierarchy: HopIndexProtocol | None = None
-        lc = scenario.leader
-        if lc.strategy is Strategy.LEADERLESS:
-            # The motion strategy the scenario names (the paper's Table II by default, or a plug-in's).
-            ctl = scenario.motion.controller
-            self.controller = CONTROLLERS.get(ctl.kind).build(ctl, ControllerContext(scenario, self.path))
-        else:
-            # §III-B: one leader knows P; hop indices travel in the HELLOs (protocol.hierarchy).
-            self.leader = choose_leader(positions, self.path.waypoints, leader_id=lc.leader_id,
-                                        choice=lc.choice)
-            self.hierarchy = HopIndexProtocol(
-                n, self.leader, lc.hop_rule, control_period_s=scenario.motion.control_period_s,
-                timeout_s=lc.leader_timeout_s, window_s=lc.epoch_window_s,
-                max_index=lc.max_hop_index if lc.max_hop_index is not None else max(1, n - 1),
-                range_m=scenario.radio.range_m)
-            self.hop, self.leader_seq = self.hierarchy.hop, self.hierarchy.epoch
-            self.role[:] = int(Role.FOLLOWER)
-            self.role[self.leader] = int(Role.LEADER)
-            self.controller = FollowerController(scenario, self.path, self.leader, self.hop,
-                                                 tail=self.hierarchy.tail, stretch=self.hierarchy.stretch_m)
-        self.claim_leader = np.full(n, -1, dtype=np.int64)
-        self.claim_epoch = np.zeros(n, dtype=np.int64)
-        self.avoid: ObstacleMotion | None = None
-        self.election: ElectionState | None = None
-        if scenario.obstacles.shapes:
-            # §III-C: Table IV on top of the controller; a leaderless swarm elects temporary leaders.
-            self.avoid = ObstacleMotion(scenario, self.path, obstacles_from_config(scenario.obstacles.shapes))
-            if lc.strategy is Strategy.LEADERLESS:
-                self.election = ElectionState.empty(n)
-                self.controller = RoleController(scenario, self.path, self.hop)
+        roles = build_roles(scenario, self.path, self.world.pos)
+        self.controller: Controller = roles.controller
+        self.leader = roles.leader
+        self.hierarchy = roles.hierarchy
+        self.avoid = roles.avoid
+        self.election = roles.election
+        self.role, self.hop, self.leader_seq = roles.role, roles.hop, roles.leader_seq
+        self.claim_leader, self.claim_epoch = roles.claim_leader, roles.claim_epoch
+        self.start = build_start(scenario)
         # Every built-in metric, judged on ground truth (the same observer the log reader feeds).
         self.observer = RunMetricsObserver(scenario, self.path, self.leader)
         # Extra metrics (run.metrics): consumers of every control step's snapshot (netswarm.plugins).
@@ -183,17 +99,12 @@ class SwarmRun:
             (m.kind, METRICS.get(m.kind).build(m, MetricContext(scenario, self.path)))
             for m in scenario.run.metrics]
         self.dead_reckoning = scenario.motion.neighbour_estimate is NeighbourEstimate.DEAD_RECKONING
-        self.stretch_paced = lc.leader_wait in ("stretch", "depth_stretch")
+        self.stretch_paced = scenario.leader.leader_wait in ("stretch", "depth_stretch")
+        self._gps_rng = streams.generator("faults.gps")
+        # ---- the run's own state: its phase, its clock, what it reports
         self.travelling = False  # the swarm's travel clock has started (some robot travels)
         self.started = np.zeros(n, dtype=bool)  # which robots travel
         self.all_started_s = float("nan")
-        self.start: StartProtocol | None = None
-        if scenario.run.start is StartRule.FLOOD:
-            rn = scenario.run
-            self.start = StartProtocol(
-                n, settle_speed_mps=SETTLED_FRACTION * scenario.motion.v_max_mps, min_s=rn.init_min_s,
-                deadline_s=rn.init_max_s, delay_s=rn.start_delay_s,
-                hops=rn.start_hops if rn.start_hops is not None else max(1, n - 1))
         self.travel_start_s = float("nan")
         self.start_pos = self.world.pos.copy()
         self.init_biconnected = False
@@ -205,31 +116,25 @@ class SwarmRun:
         self.protocol_events: list[tuple[float, str, dict[str, Any]]] = []
         self._advertised_step = -1
         self._advertised: list[tuple[int, int, bool, int, int, int]] = []
-        self._gps_rng = streams.generator("faults.gps")
         self.travel_started = self.env.event()
         self.n_failed = 0
-        if faults.failures:
-            ids = np.arange(n)
-            self.env.process(fail_robots(
-                self.env, faults.failures, travel_started=self.travel_started,
-                candidates=lambda: ids[self.world.alive & (ids != self.leader)], fail=self.fail_robot,
-                rng=streams.generator("faults.failures")))
-        if ideal:
-            periods = [control_period_s] * n
-            jitter_s, phase_s = 0.0, control_period_s - IDEAL_LEAD_S
-        else:
-            periods = clock_periods(scenario.radio.hello_period_s, n, faults.clock_drift_ppm,
-                                    streams.generator("faults.clock"))
-            jitter_s, phase_s = scenario.radio.hello_jitter_s, None
-        for i in range(n):
-            self.env.process(broadcast_hello(
-                self.env, i, period_s=periods[i], jitter_s=jitter_s,
-                rng=streams.generator("hello", i), make_hello=self.make_hello,
-                transmit=self.medium.transmit, is_alive=self.is_alive, phase_s=phase_s))
-        self.env.process(integrate_motion(self.env, scenario.motion.control_period_s, self.step))
         self.events_processed = 0
         self.wall_s = 0.0  # time spent processing events
         self.last_step_s = 0.0
+        # ---- the processes: failures, one HELLO process per robot, one integrator for all
+        if scenario.faults.failures:
+            ids = np.arange(n)
+            self.env.process(fail_robots(
+                self.env, scenario.faults.failures, travel_started=self.travel_started,
+                candidates=lambda: ids[self.world.alive & (ids != self.leader)], fail=self.fail_robot,
+                rng=streams.generator("faults.failures")))
+        timing = hello_timing(scenario, streams)
+        for i in range(n):
+            self.env.process(broadcast_hello(
+                self.env, i, period_s=timing.period_s[i], jitter_s=timing.jitter_s,
+                rng=streams.generator("hello", i), make_hello=self.make_hello,
+                transmit=self.medium.transmit, is_alive=self.is_alive, phase_s=timing.phase_s))
+        self.env.process(integrate_motion(self.env, scenario.motion.control_period_s, self.step))
         # The pair radius lets a log reader rebuild the medium's candidate pairs (closest approach).
         recorder.on_run_event(0.0, "start", {"seed": seed, "scenario": scenario.name,
                                              "pair_radius_m": self.medium.range_m + self.medium.margin_m})
@@ -366,9 +271,27 @@ class SwarmRun:
 
     # ------------------------------------------------------------------------------- the step
     def step(self, now: float) -> bool:
-        sc, world = self.sc, self.world
+        """One control round (Thread C), in stages with one owner each: sense (tables and GPS), protocol
+        (hop indices, elections), control (the controller, then Table IV), actuate (velocities, the
+        medium's index), observe (arrivals, metrics, the recorder), then the phase: start or stop.
+        Returns whether the run goes on."""
         self._step_count += 1
         self.last_step_s = now
+        view, believed = self._sense(now)
+        # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
+        seen = view.dead_reckoned(now) if self.dead_reckoning else view
+        walkers = self._protocol(now, view, seen, believed)
+        out = self.controller.step(believed, seen, travelling=self.started, active=self.world.alive)
+        if self.avoid is not None and walkers is not None:
+            out = self._avoid(now, out, believed, walkers)
+        pairs = self._actuate(now, out)
+        self._observe(now, out, view, believed, pairs)
+        return self._phase(now, view)
+
+    def _sense(self, now: float) -> tuple[TableView, FloatArray]:
+        """The world moves to ``now``; arrivals due by now enter the tables, stale entries leave, GPS
+        gives each robot its fix. Returns every table and every robot's believed position."""
+        world, sc = self.world, self.sc
         world.advance(now)
         added = self.tables.flush()
         if self.n_failed:
@@ -382,27 +305,32 @@ class SwarmRun:
         if added.added.shape[0] or expired.expired.shape[0]:
             self.rec.on_table_changes(now, added)
             self.rec.on_table_changes(now, expired)
-        view = self.tables.view()
-        believed = world.believed_positions()
-        # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
-        seen = view.dead_reckoned(now) if self.dead_reckoning else view
+        return self.tables.view(), world.believed_positions()
+
+    def _protocol(self, now: float, view: TableView, seen: TableView,
+                  believed: FloatArray) -> IntArray | None:
+        """Hop indices (§III-B) and elections (Algorithm 4.3) from the tables; who walks boundaries."""
         if self.hierarchy is not None:
             # Stretches cost a distance per table row: worked out only where the leader paces by them.
             self.hierarchy.update(seen, now, believed if self.stretch_paced else None)
-        walkers = self._elect(now, view, believed) if self.avoid is not None else None
-        out = self.controller.step(believed, seen, travelling=self.started, active=world.alive)
-        if self.avoid is not None and walkers is not None:
-            out = self._avoid(now, out, believed, walkers)
-        world.set_velocity(out.velocity)
-        pairs = self.medium.refresh(world.pos, world.vel, world.alive, now)
-        src, dst, dist = pairs.true_pairs(sc.radio.range_m)
+        return self._elect(now, view, believed) if self.avoid is not None else None
 
+    def _actuate(self, now: float, out: ControlOutput) -> PairSet:
+        """The robots take their commanded velocities; the medium re-indexes who may hear whom."""
+        world = self.world
+        world.set_velocity(out.velocity)
+        return self.medium.refresh(world.pos, world.vel, world.alive, now)
+
+    def _observe(self, now: float, out: ControlOutput, view: TableView, believed: FloatArray,
+                 pairs: PairSet) -> None:
+        """Arrivals, every metric (ground truth), the recorder's snapshot, progress."""
+        world = self.world
+        src, dst, dist = pairs.true_pairs(self.sc.radio.range_m)
         if out.newly_arrived.shape[0]:
             self.arrival_s[out.newly_arrived] = now - self.travel_start_s
             for r in out.newly_arrived.tolist():
                 self.rec.on_run_event(now, "arrived",
                                       {"robot": r, "travel_time_s": now - self.travel_start_s})
-
         connected = self.observer.observe(StepFacts(
             t_s=now, travelling=self.travelling, position=world.pos, velocity=out.velocity, alive=world.alive,
             arrived=self.controller.arrived, hop_index=self.hop, role=self.role, odometer_m=world.odometer_m,
@@ -422,15 +350,18 @@ class SwarmRun:
             for _, consumer in self.extra_metrics:
                 consumer.observe(snap)
         if self.progress is not None:
-            self.progress(now, sc.run.max_time_s)
+            self.progress(now, self.sc.run.max_time_s)
 
+    def _phase(self, now: float, view: TableView) -> bool:
+        """Initialisation ends robot by robot (the start rule); the run ends when every live robot has
+        arrived or before a round would pass ``run.max_time_s``. Whether the run goes on."""
         if not self.started.all():
             self._start_travel(now, view)
-        elif bool((self.controller.arrived | ~world.alive).all()):
+        elif bool((self.controller.arrived | ~self.world.alive).all()):
             self.done, self.end_s = True, now
             self.medium.close(now)
             return False
-        if now + sc.motion.control_period_s > sc.run.max_time_s:
+        if now + self.sc.motion.control_period_s > self.sc.run.max_time_s:
             self.timed_out, self.done, self.end_s = True, True, now
             self.medium.close(now)
             return False
@@ -532,17 +463,3 @@ def run(scenario: Scenario, seed: int | None = None, *, recorder: Recorder | Non
     r.wall_s = time.perf_counter() - t0  # building the run counts, as it always has
     r.process_until()
     return r.finish()
-
-
-def describe(result: RunResult) -> dict[str, Any]:
-    """A JSON-ready record of a run: its metrics plus what identifies it."""
-    return {
-        "scenario": result.scenario.name,
-        "seed": result.seed,
-        "version": result.version,
-        "code": result.code,
-        "wall_time_s": result.wall_time_s,
-        "events_processed": result.events_processed,
-        "metrics": {**result.metrics.as_dict(), **result.extra_metrics},
-        "events": [{"t_s": t, "kind": k, **d} for t, k, d in result.events],
-    }
