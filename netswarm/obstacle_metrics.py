@@ -49,9 +49,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import Scenario
+from netswarm.config.obstacles import HandRule
 from netswarm.geometry.obstacles import Cylinder, Obstacles, bypass_angle_rad, obstacle_avoidance_efficiency
 from netswarm.metrics import MetricsAccumulator
-from netswarm.obstacles_config import HandRule
 from netswarm.radio.packets import Role
 
 __all__ = ["ObstacleMetricsAccumulator"]

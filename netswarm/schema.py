@@ -1,7 +1,7 @@
 """Building blocks shared by every scenario table: the frozen, strict pydantic base and unit-bearing types.
 
 Split from :mod:`netswarm.config` so that tables defined next to their concept (the obstacles of
-:mod:`netswarm.obstacles_config`) and the scenario that gathers them use one base without an import cycle.
+:mod:`netswarm.config.obstacles`) and the scenario that gathers them use one base without an import cycle.
 
 Numbers are strict: a number field takes an integer or a float, never a string (``"5"``) or a boolean
 (``true`` is not 1); an integer field takes no float; a boolean field only ``true`` or ``false``.

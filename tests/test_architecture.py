@@ -56,7 +56,7 @@ def test_geometry_never_imports_the_scenario_schema() -> None:
     graph = import_graph()
     for mod in [m for m in graph if m.startswith("netswarm.geometry")]:
         reach = nx.descendants(graph, mod)
-        assert not {"netswarm.config", "netswarm.obstacles_config", "netswarm.faults_config"} & reach, mod
+        assert not {"netswarm.config", "netswarm.config.obstacles", "netswarm.config.faults"} & reach, mod
 
 
 def test_a_cycle_would_be_found() -> None:

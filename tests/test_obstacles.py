@@ -1,4 +1,4 @@
-"""Tests for netswarm.geometry.obstacles and netswarm.obstacles_config: exact distances and normals per
+"""Tests for netswarm.geometry.obstacles and netswarm.config.obstacles: exact distances and normals per
 shape, their invariants (hypothesis), segment hits, the E_oa helpers of eqs. (10)-(11), and the schema."""
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from netswarm.geometry.obstacles import (
     obstacles_from_config,
     segment_entry,
 )
-from netswarm.obstacles_config import (
+from netswarm.config.obstacles import (
     BoxObstacle,
     CylinderObstacle,
     HandRule,

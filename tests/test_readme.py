@@ -66,8 +66,9 @@ def test_the_readme_module_map_lists_every_module_and_no_other() -> None:
     block = text[start:text.index("```", start + 4)]
     listed = set(re.findall(r"^  ([\w/]+\.py)", block, re.M))
     package = ROOT / "netswarm"
-    # A subpackage's __init__.py is its docstring; every other module has its line.
-    modules = {p.relative_to(package).as_posix() for p in package.rglob("*.py")
-               if p.name != "__init__.py" or p.parent == package}
-    assert sorted(modules - listed) == [], "modules missing from the README's module map"
+    modules = {p.relative_to(package).as_posix() for p in package.rglob("*.py")}
+    # A subpackage's __init__.py may go unlisted (its docstring says what the package is); every other
+    # module has its line.
+    required = {m for m in modules if not m.endswith("/__init__.py")}
+    assert sorted(required - listed) == [], "modules missing from the README's module map"
     assert sorted(listed - modules) == [], "the README's module map names modules that do not exist"

@@ -39,8 +39,8 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.config.obstacles import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
 from netswarm.geometry.obstacles import Cylinder, Obstacles, Shape, segment_entry
-from netswarm.obstacles_config import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
 
 __all__ = [
     "FREE",

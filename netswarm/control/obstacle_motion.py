@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import Scenario
+from netswarm.config.obstacles import WalkerTopology
 from netswarm.control.adaptive import weights_from_ratio
 from netswarm.control.avoidance import (
     FREE,
@@ -40,7 +41,6 @@ from netswarm.control.forces import resultant_force, velocity_from_force
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.geometry.obstacles import Obstacles, segment_entry
 from netswarm.geometry.paths import Path
-from netswarm.obstacles_config import WalkerTopology
 
 __all__ = ["WALK_FLOOR", "ObstacleMotion", "WalkEvent"]
 

@@ -55,10 +55,10 @@ import numpy as np
 from pydantic import TypeAdapter
 
 from netswarm.config import ScenarioError, parse_scenario
+from netswarm.config.obstacles import ObstacleConfig
 from netswarm.experiments.runner import result_record
 from netswarm.experiments.store import Store, results
 from netswarm.experiments.sweep import RunSpec, run_fingerprint
-from netswarm.obstacles_config import ObstacleConfig
 from netswarm.rng import Streams
 
 __all__ = [

@@ -291,7 +291,7 @@ class Obstacles:
 
 # --------------------------------------------------------------------------------------------- config
 class HasShape(Protocol):
-    """An obstacle table (``netswarm.obstacles_config``) that knows its geometric shape."""
+    """An obstacle table (``netswarm.config.obstacles``) that knows its geometric shape."""
 
     def shape(self) -> Shape: ...
 

@@ -1,0 +1,145 @@
+"""The ``[radio]`` table: the shared medium and the HELLO protocol (paper §II, §IV-A: one HELLO a second),
+the loss chain and the latency model, each entry named by its ``kind`` through the registries of
+:mod:`netswarm.plugins` (built-in models here, plug-ins by entry point).
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Annotated, Any, Literal
+
+from pydantic import BeforeValidator, SerializeAsAny, model_validator
+
+from netswarm.config.base import Period
+from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS
+from netswarm.schema import (
+    NonNegativeFloat,
+    PluginConfig,
+    PositiveFloat,
+    Probability,
+    _Frozen,
+)
+
+
+# --------------------------------------------------------------------------------------------- radio
+class NoLoss(PluginConfig):
+    """Every in-range packet is received."""
+
+    kind: Literal["none"] = "none"
+
+
+class BernoulliLoss(PluginConfig):
+    """Each reception is lost independently with probability ``p``."""
+
+    kind: Literal["bernoulli"] = "bernoulli"
+    p: Probability
+
+
+class DistanceLoss(PluginConfig):
+    """Loss grows with distance: ``p_loss(d) = loss_at_range * (d / Rc) ** exponent``."""
+
+    kind: Literal["distance"] = "distance"
+    exponent: PositiveFloat = 4.0
+    loss_at_range: Probability = 0.5
+
+
+class GilbertElliottLoss(PluginConfig):
+    """Bursty loss: a two-state Markov chain per directed link, stepped once per packet on that link."""
+
+    kind: Literal["gilbert_elliott"] = "gilbert_elliott"
+    p_good_to_bad: Probability = 0.05
+    p_bad_to_good: Probability = 0.3
+    loss_good: Probability = 0.0
+    loss_bad: Probability = 1.0
+
+    @property
+    def stationary_bad(self) -> float:
+        """pi_b = p_gb / (p_gb + p_bg): the long-run share of packets sent in the bad state."""
+        denom = self.p_good_to_bad + self.p_bad_to_good
+        return self.p_good_to_bad / denom if denom > 0 else 0.0
+
+    @property
+    def stationary_loss(self) -> float:
+        """The long-run loss rate, pi_g * loss_good + pi_b * loss_bad."""
+        pb = self.stationary_bad
+        return (1.0 - pb) * self.loss_good + pb * self.loss_bad
+
+
+def _loss_model(value: Any) -> PluginConfig:
+    return LOSS_MODELS.validate(value)
+
+
+def _latency_model(value: Any) -> PluginConfig:
+    return LATENCY_MODELS.validate(value)
+
+
+# A loss (latency) table is validated by the config model its ``kind`` names in the registry, built-in or
+# a plug-in's (netswarm.plugins), and dumped with that model's own fields (SerializeAsAny), so run keys and
+# logged scenarios carry every parameter.
+LossConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_loss_model)]
+
+
+class ConstantLatency(PluginConfig):
+    kind: Literal["constant"] = "constant"
+    delay_s: NonNegativeFloat = 0.0
+
+
+class UniformLatency(PluginConfig):
+    kind: Literal["uniform"] = "uniform"
+    low_s: NonNegativeFloat
+    high_s: NonNegativeFloat
+
+    @model_validator(mode="after")
+    def _ordered(self) -> UniformLatency:
+        if self.high_s < self.low_s:
+            raise ValueError(f"high_s: must be >= low_s ({self.low_s})")
+        return self
+
+
+class ExponentialLatency(PluginConfig):
+    """A fixed base delay plus an exponentially distributed queueing delay."""
+
+    kind: Literal["exponential"] = "exponential"
+    base_s: NonNegativeFloat = 0.0
+    mean_s: PositiveFloat
+
+
+LatencyConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_latency_model)]
+
+
+class Channel(StrEnum):
+    """What a robot's neighbour table is filled from (docs/paper-notes.md, "Ideal information").
+
+    ``hello``: netswarm's subject — asynchronous HELLOs every ``hello_period_s`` with jitter, through the
+    loss and latency chain, entries expiring after ``neighbour_timeout_s``. ``ideal``: the paper's own
+    assumption — every robot knows its in-range neighbours' current state at every control round. It is
+    realised with the same machinery: every robot sends a HELLO a microsecond before each control round
+    (period = ``motion.control_period_s``, no jitter, no loss, no latency) and an entry lapses at the
+    first round that does not refresh it. The HELLO timing fields are then not used.
+    """
+
+    HELLO = "hello"
+    IDEAL = "ideal"
+
+
+class RadioConfig(_Frozen):
+    """The shared medium and the HELLO protocol (paper §II, §IV-A: one HELLO a second)."""
+
+    channel: Channel = Channel.HELLO
+    range_m: PositiveFloat = 300.0
+    hello_period_s: Period = 1.0
+    hello_jitter_s: NonNegativeFloat = 0.05
+    neighbour_timeout_s: PositiveFloat = 3.5
+    loss: tuple[LossConfig, ...] = ()
+    latency: LatencyConfig = ConstantLatency()
+
+    @model_validator(mode="after")
+    def _jitter_below_period(self) -> RadioConfig:
+        if self.hello_jitter_s >= self.hello_period_s:
+            raise ValueError(f"hello_jitter_s: must be < hello_period_s ({self.hello_period_s})")
+        if self.channel is Channel.IDEAL:
+            if self.loss:
+                raise ValueError("loss: must be empty when channel = 'ideal' (it loses nothing)")
+            if self.latency != ConstantLatency():
+                raise ValueError("latency: must be zero when channel = 'ideal'")
+        return self
