@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from netswarm.config.obstacles import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
 from netswarm.control.avoidance import (
     FREE,
     BoundaryEvent,
@@ -22,7 +23,6 @@ from netswarm.control.avoidance import (
     project_to_free_cone,
 )
 from netswarm.geometry.obstacles import Box, Cylinder, Obstacles, Sphere
-from netswarm.config.obstacles import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
 
 STEP_M = 10.0  # v dt: 20 m/s for 0.5 s, the defaults
 CENTRE = np.array([2000.0, 0.0, 0.0])

@@ -11,6 +11,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
+from netswarm.config.obstacles import (
+    BoxObstacle,
+    CylinderObstacle,
+    HandRule,
+    ObstaclesConfig,
+    SphereObstacle,
+    check_obstacles,
+)
 from netswarm.geometry.obstacles import (
     Box,
     Cylinder,
@@ -22,14 +30,6 @@ from netswarm.geometry.obstacles import (
     obstacle_avoidance_efficiency,
     obstacles_from_config,
     segment_entry,
-)
-from netswarm.config.obstacles import (
-    BoxObstacle,
-    CylinderObstacle,
-    HandRule,
-    ObstaclesConfig,
-    SphereObstacle,
-    check_obstacles,
 )
 
 
