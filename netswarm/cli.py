@@ -106,7 +106,7 @@ _OBSTACLE_ROWS: list[tuple[str, str, str]] = [
     ("robots_inside_obstacle", "Robots ever inside an obstacle", "{}"),
     ("obstacle_clearance_min_m", "Closest approach to an obstacle", "{:.1f} m"),
     ("bypasses", "Bypasses completed", "{}"),
-    # obstacle_efficiency is obstacle_efficiency_walker (netswarm.obstacle_metrics): shown once.
+    # obstacle_efficiency is obstacle_efficiency_walker (netswarm.metrics.obstacles): shown once.
     ("obstacle_efficiency_walker", "Obstacle-avoidance efficiency E_oa (walker U->V)", "{:.3f}"),
     ("obstacle_efficiency_swarm", "E_oa over the whole-swarm window", "{:.3f}"),
     ("topology_stability_bypass", "Topology stability S_ta in bypasses", "{:.4f}"),

@@ -27,7 +27,7 @@ The groups (:data:`GROUPS`):
   ``build(config, netswarm.control.contract.ControllerContext)`` into a
   ``netswarm.control.contract.Controller``;
 * ``netswarm.metric``: an extra metric of ``run.metrics``, ``build(config,
-  netswarm.extra_metrics.MetricContext)`` into a ``netswarm.extra_metrics.MetricConsumer`` fed every
+  netswarm.metrics.extra.MetricContext)`` into a ``netswarm.metrics.extra.MetricConsumer`` fed every
   control step's snapshot; its values join the run's result.
 
 Each context lives with the concept it serves, so this module imports nothing but the schema base and
@@ -176,7 +176,7 @@ LATENCY_MODELS: Registry[Callable[..., Any]] = Registry("netswarm.latency", "lat
                                                         "netswarm.radio.delay")
 CONTROLLERS: Registry[Callable[..., Any]] = Registry("netswarm.controller", "controller",
                                                      "netswarm.control.motion")
-METRICS: Registry[Callable[..., Any]] = Registry("netswarm.metric", "metric", "netswarm.flocking_metrics")
+METRICS: Registry[Callable[..., Any]] = Registry("netswarm.metric", "metric", "netswarm.metrics.flocking")
 GROUPS = {r.group: r for r in (LOSS_MODELS, LATENCY_MODELS, CONTROLLERS, METRICS)}
 
 

@@ -38,9 +38,10 @@ from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.contract import Controller
 from netswarm.control.follower import RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
-from netswarm.extra_metrics import MetricConsumer, MetricContext
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
+from netswarm.metrics.extra import MetricConsumer, MetricContext
+from netswarm.metrics.observer import RunMetricsObserver, StepFacts
 from netswarm.plugins import METRICS
 from netswarm.protocol.election import step_election
 from netswarm.protocol.hello import broadcast_hello
@@ -50,7 +51,6 @@ from netswarm.radio.packets import NO_HOP, Hello, Role
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
 from netswarm.result import RESERVED_NAMES, RunResult, describe
 from netswarm.rng import Streams
-from netswarm.run_metrics import RunMetricsObserver, StepFacts
 from netswarm.world.deployment import is_biconnected
 from netswarm.world.faults import fail_robots, gps_offsets
 from netswarm.world.kinematics import integrate_motion

@@ -1,4 +1,4 @@
-"""Tests for netswarm.hierarchy_metrics: believed hop indices against the true Rc-graph."""
+"""Tests for netswarm.metrics.hierarchy: believed hop indices against the true Rc-graph."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from netswarm.config import PathConfig
 from netswarm.geometry.paths import build_path
-from netswarm.hierarchy_metrics import HopMetricsAccumulator, true_hop_distances
+from netswarm.metrics.hierarchy import HopMetricsAccumulator, true_hop_distances
 from netswarm.radio.packets import NO_HOP
 
 
@@ -35,7 +35,7 @@ def test_true_hop_distances_match_networkx_bfs(n, p, seed):
 @given(n=st.integers(1, 40), p=st.floats(0.0, 0.3), seed=st.integers(0, 10_000),
        dead=st.sets(st.integers(0, 39)), leader=st.integers(0, 39))
 def test_dense_and_sparse_searches_give_the_same_hops(n, p, seed, dead, leader):
-    import netswarm.hierarchy_metrics as hm
+    import netswarm.metrics.hierarchy as hm
     graph = nx.gnp_random_graph(n, p, seed=seed)
     src, dst = _both_ways(list(graph.edges))
     alive = np.ones(n, dtype=bool)

@@ -162,9 +162,9 @@ def test_a_robots_hop_index_tail_and_stretch_depend_only_on_its_own_table(i, rul
 
 
 # Modules that hold or compute ground truth: a robot's code must not import them.
-GROUND_TRUTH = ("netswarm.world", "netswarm.radio.medium", "netswarm.metrics", "netswarm.hierarchy_metrics",
-                "netswarm.obstacle_metrics", "netswarm.run_metrics", "netswarm.extra_metrics",
-                "netswarm.flocking_metrics", "netswarm.sim", "netswarm.simulation", "netswarm.api",
+GROUND_TRUTH = ("netswarm.world", "netswarm.radio.medium", "netswarm.metrics", "netswarm.metrics.hierarchy",
+                "netswarm.metrics.obstacles", "netswarm.metrics.observer", "netswarm.metrics.extra",
+                "netswarm.metrics.flocking", "netswarm.sim", "netswarm.simulation", "netswarm.api",
                 "netswarm.record", "netswarm.experiments")
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from netswarm.geometry.obstacles import Box, Cylinder, Obstacles, Shape, Sphere
 from netswarm.metrics import MetricsAccumulator
-from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.metrics.obstacles import ObstacleMetricsAccumulator
 
 R, D = 100.0, 50.0  # offset circle radius R + D = 150 m, centred on the origin
 ALONG = np.array([1.0, 0.0, 0.0])

@@ -249,7 +249,7 @@ def test_the_polarisation_metric_lands_in_the_result_and_the_record() -> None:
 
 
 def test_polarisation_is_one_when_aligned_zero_when_opposed_and_undefined_when_nobody_moves() -> None:
-    from netswarm.flocking_metrics import polarisation
+    from netswarm.metrics.flocking import polarisation
 
     assert polarisation(np.array([[1.0, 0, 0], [3.0, 0, 0]])) == pytest.approx(1.0)
     assert polarisation(np.array([[1.0, 0, 0], [-1.0, 0, 0]])) == pytest.approx(0.0)
@@ -260,7 +260,7 @@ def test_polarisation_is_one_when_aligned_zero_when_opposed_and_undefined_when_n
 @settings(max_examples=50)
 @given(st.lists(st.tuples(*[st.floats(-20, 20)] * 3), min_size=1, max_size=30))
 def test_polarisation_lies_in_zero_one(rows: list[tuple[float, float, float]]) -> None:
-    from netswarm.flocking_metrics import polarisation
+    from netswarm.metrics.flocking import polarisation
 
     phi = polarisation(np.array(rows))
     assert math.isnan(phi) or -1e-12 <= phi <= 1.0 + 1e-12

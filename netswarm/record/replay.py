@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from netswarm.config import ConstantLatency, Scenario, StartRule, Strategy, parse_scenario
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
+from netswarm.metrics.observer import RunMetricsObserver, StepFacts
 from netswarm.radio.medium import ChannelCounters, candidate_pairs
 from netswarm.radio.packets import Role
 from netswarm.record.errors import LogError
@@ -50,7 +51,6 @@ from netswarm.record.schemas import (
     START_RECORD,
     TABLE_COLUMNS,
 )
-from netswarm.run_metrics import RunMetricsObserver, StepFacts
 
 __all__ = ["UNKNOWN_BEFORE_END", "LogInfo", "LogMetrics", "info", "metrics_from_log", "read_metadata"]
 
@@ -305,7 +305,7 @@ class _StepEvents:
 
 def metrics_from_log(path: Path) -> LogMetrics:
     """Every RunMetrics field of the run recorded in ``path``, from its messages alone: the log's steps
-    and events fed to the same :class:`~netswarm.run_metrics.RunMetricsObserver` the run fed."""
+    and events fed to the same :class:`~netswarm.metrics.observer.RunMetricsObserver` the run fed."""
     meta = read_metadata(path)
     sc: Scenario = parse_scenario(json.loads(meta["scenario_json"]))
     n, rc = sc.swarm.n_robots, sc.radio.range_m

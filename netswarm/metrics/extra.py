@@ -1,7 +1,7 @@
 """Extra metrics: what a ``run.metrics`` entry builds, and what it is given (netswarm.plugins).
 
 The paper's metrics and netswarm's network metrics are built in (:mod:`netswarm.metrics`). An extra
-metric — built in, such as ``polarisation`` (:mod:`netswarm.flocking_metrics`), or a plug-in's — is a
+metric — built in, such as ``polarisation`` (:mod:`netswarm.metrics.flocking`), or a plug-in's — is a
 :class:`MetricConsumer` built by ``build(config, MetricContext)``: the run feeds it every control step's
 :class:`~netswarm.record.recorder.StepSnapshot` and collects its values by name at the end, into
 ``RunResult.extra_metrics``, the run's JSON, the store and the exports.

@@ -1,7 +1,7 @@
 """A run's metrics, fed by whoever watches the run: the simulation as it runs, or the log reader after.
 
 Paper §IV-A's metrics, netswarm's network metrics, the hop-index metrics of the leader case
-(:mod:`netswarm.hierarchy_metrics`) and the obstacle metrics of Table IV (:mod:`netswarm.obstacle_metrics`)
+(:mod:`netswarm.metrics.hierarchy`) and the obstacle metrics of Table IV (:mod:`netswarm.metrics.obstacles`)
 are all judged on ground truth, step by step. :class:`RunMetricsObserver` owns the three accumulators and
 is the one place that knows which gets what, in which order: the simulation (:mod:`netswarm.sim`) and the
 MCAP reader (:mod:`netswarm.record.replay`) both hand it the same facts of each control step
@@ -20,9 +20,9 @@ from numpy.typing import NDArray
 from netswarm.config import Scenario, Strategy
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import Path
-from netswarm.hierarchy_metrics import HopMetricsAccumulator
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
-from netswarm.obstacle_metrics import ObstacleMetricsAccumulator
+from netswarm.metrics.hierarchy import HopMetricsAccumulator
+from netswarm.metrics.obstacles import ObstacleMetricsAccumulator
 from netswarm.radio.medium import ChannelCounters
 
 __all__ = ["RunMetricsObserver", "StepFacts"]

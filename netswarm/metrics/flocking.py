@@ -23,7 +23,7 @@ from typing import Literal
 
 import numpy as np
 
-from netswarm.extra_metrics import MetricContext
+from netswarm.metrics.extra import MetricContext
 from netswarm.plugins import METRICS, Plugin
 from netswarm.record.recorder import StepSnapshot
 from netswarm.schema import NonNegativeFloat, PluginConfig

@@ -130,7 +130,7 @@ class RunMetrics:
     control_steps: int
     sim_time_s: float
     timed_out: bool
-    # The leader/follower organisation (§III-B; netswarm.hierarchy_metrics). Leaderless runs keep these
+    # The leader/follower organisation (§III-B; netswarm.metrics.hierarchy). Leaderless runs keep these
     # values: no leader, no indices.
     strategy: str = "leaderless"
     leader_id: int = -1
@@ -141,7 +141,7 @@ class RunMetrics:
     hop_phantom_steps: int = 0
     hop_index_max: int = -1
     leader_front_s: float = math.nan
-    # Obstacles and the temporary-leader election (§III-C; netswarm.obstacle_metrics). Runs without
+    # Obstacles and the temporary-leader election (§III-C; netswarm.metrics.obstacles). Runs without
     # obstacles keep these values.
     robots_inside_obstacle: int = 0
     obstacle_clearance_min_m: float = math.nan
