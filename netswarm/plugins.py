@@ -28,7 +28,10 @@ The groups (:data:`GROUPS`):
   ``netswarm.control.contract.Controller``;
 * ``netswarm.metric``: an extra metric of ``run.metrics``, ``build(config,
   netswarm.metrics.extra.MetricContext)`` into a ``netswarm.metrics.extra.MetricConsumer`` fed every
-  control step's snapshot; its values join the run's result.
+  control step's snapshot; its values join the run's result;
+* ``netswarm.hello_field``: an extra HELLO field of ``radio.hello_fields``, ``build(config,
+  netswarm.protocol.hello_fields.HelloFieldContext)`` into a ``HelloField`` whose per-robot values every
+  HELLO carries into the neighbours' tables (``TableView.fields``).
 
 Each context lives with the concept it serves, so this module imports nothing but the schema base and
 the scenario schema can import it.
@@ -49,8 +52,8 @@ from pydantic import ValidationError
 
 from netswarm.schema import PluginConfig, format_validation_error
 
-__all__ = ["CONTROLLERS", "GROUPS", "LATENCY_MODELS", "LOSS_MODELS", "METRICS", "Plugin", "PluginError",
-           "Registry", "installed_plugins"]
+__all__ = ["CONTROLLERS", "GROUPS", "HELLO_FIELDS", "LATENCY_MODELS", "LOSS_MODELS", "METRICS", "Plugin",
+           "PluginError", "Registry", "installed_plugins"]
 
 B = TypeVar("B", bound=Callable[..., Any])
 
@@ -177,7 +180,9 @@ LATENCY_MODELS: Registry[Callable[..., Any]] = Registry("netswarm.latency", "lat
 CONTROLLERS: Registry[Callable[..., Any]] = Registry("netswarm.controller", "controller",
                                                      "netswarm.control.motion")
 METRICS: Registry[Callable[..., Any]] = Registry("netswarm.metric", "metric", "netswarm.metrics.flocking")
-GROUPS = {r.group: r for r in (LOSS_MODELS, LATENCY_MODELS, CONTROLLERS, METRICS)}
+HELLO_FIELDS: Registry[Callable[..., Any]] = Registry("netswarm.hello_field", "HELLO field",
+                                                      "netswarm.protocol.hello_fields")
+GROUPS = {r.group: r for r in (LOSS_MODELS, LATENCY_MODELS, CONTROLLERS, METRICS, HELLO_FIELDS)}
 
 
 def installed_plugins() -> list[str]:

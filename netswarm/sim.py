@@ -33,7 +33,7 @@ from netswarm.build import (
     hello_timing,
     neighbour_tables,
 )
-from netswarm.config import NeighbourEstimate, Scenario
+from netswarm.config import NeighbourEstimate, Scenario, ScenarioError
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.contract import Controller
 from netswarm.control.follower import RoleController
@@ -42,9 +42,10 @@ from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
 from netswarm.metrics.extra import MetricConsumer, MetricContext
 from netswarm.metrics.observer import RunMetricsObserver, StepFacts
-from netswarm.plugins import METRICS
+from netswarm.plugins import HELLO_FIELDS, METRICS
 from netswarm.protocol.election import step_election
 from netswarm.protocol.hello import broadcast_hello
+from netswarm.protocol.hello_fields import AdvertisedValues, AdvertState, HelloFieldContext
 from netswarm.protocol.neighbours import TableView
 from netswarm.radio.medium import ChannelCounters, PairSet
 from netswarm.radio.packets import NO_HOP, Hello, Role
@@ -98,6 +99,15 @@ class SwarmRun:
         self.extra_metrics: list[tuple[str, MetricConsumer]] = [
             (m.kind, METRICS.get(m.kind).build(m, MetricContext(scenario, self.path)))
             for m in scenario.run.metrics]
+        # Plug-in HELLO fields (radio.hello_fields): what each robot advertises beyond the protocols' own.
+        self.advertised = AdvertisedValues(
+            [HELLO_FIELDS.get(c.kind).build(c, HelloFieldContext(scenario))
+             for c in scenario.radio.hello_fields], n,
+            horizon_steps=math.ceil(scenario.radio.neighbour_timeout_s / scenario.motion.control_period_s)
+            + 2)
+        names = self.advertised.names
+        if len(set(names)) < len(names):
+            raise ScenarioError(f"radio.hello_fields: two fields share a name ({list(names)})")
         self.dead_reckoning = scenario.motion.neighbour_estimate is NeighbourEstimate.DEAD_RECKONING
         self.stretch_paced = scenario.leader.leader_wait in ("stretch", "depth_stretch")
         self._gps_rng = streams.generator("faults.gps")
@@ -206,7 +216,7 @@ class SwarmRun:
                                         ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(),
                                         vel[:, 2].tolist(), tail, stretch, strict=True))
             self._advertised_step = self._step_count
-        return Hello(robot, seq, now, x, y, z, *self._advertised[robot])
+        return Hello(robot, seq, now, x, y, z, *self._advertised[robot], self._advertised_step)
 
     # ------------------------------------------------------------------------------- obstacles
     def _elect(self, now: float, view: TableView, believed: FloatArray) -> IntArray | None:
@@ -278,6 +288,8 @@ class SwarmRun:
         self._step_count += 1
         self.last_step_s = now
         view, believed = self._sense(now)
+        if self.advertised:
+            view = self.advertised.attach(view)
         # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
         seen = view.dead_reckoned(now) if self.dead_reckoning else view
         walkers = self._protocol(now, view, seen, believed)
@@ -286,6 +298,11 @@ class SwarmRun:
             out = self._avoid(now, out, believed, walkers)
         pairs = self._actuate(now, out)
         self._observe(now, out, view, believed, pairs)
+        if self.advertised:
+            # What every HELLO until the next round carries (as the protocols' own fields: post-round).
+            self.advertised.advertise(AdvertState(
+                t_s=now, step=self._step_count, believed_position=believed, velocity=self.world.vel,
+                role=self.role, hop_index=self.hop, arrived=self.controller.arrived, table=view))
         return self._phase(now, view)
 
     def _sense(self, now: float) -> tuple[TableView, FloatArray]:

@@ -295,3 +295,68 @@ def test_an_extra_metric_may_not_take_a_built_in_name() -> None:
 def test_each_metric_kind_at_most_once() -> None:
     with pytest.raises(ScenarioError, match=r"^run\.metrics: each metric kind at most once"):
         parse_scenario({"run": {"metrics": [{"kind": "polarisation"}, {"kind": "polarisation"}]}})
+
+
+# --------------------------------------------------------------------------------------------- HELLO fields
+class Stamp(PluginConfig):
+    """A test HELLO field: robot id * 1000 + the step it advertises at, so a row shows where it came from."""
+
+    kind: Literal["stamp"] = "stamp"
+
+
+class StampField:
+    name = "stamp"
+
+    def __init__(self, cfg: Stamp, ctx: Any) -> None:
+        self.n = ctx.scenario.swarm.n_robots
+
+    def values(self, state: Any) -> Any:
+        return np.arange(self.n) * 1000.0 + state.step
+
+
+@pytest.fixture
+def stamp() -> Iterator[None]:
+    from netswarm.plugins import HELLO_FIELDS
+
+    HELLO_FIELDS.register(Plugin(Stamp, StampField))
+    yield
+    HELLO_FIELDS._plugins.pop("stamp")
+
+
+def test_a_hello_field_reaches_each_table_row_from_its_sender_and_step(stamp: None) -> None:
+    from netswarm.simulation import Simulation
+
+    sc = parse_scenario({**_tiny([{"kind": "bernoulli", "p": 0.3}]),
+                         "radio": {"loss": [{"kind": "bernoulli", "p": 0.3}],
+                                   "latency": {"kind": "uniform", "low_s": 0.0, "high_s": 0.4},
+                                   "hello_fields": [{"kind": "stamp"}, {"kind": "neighbour_count"}]}})
+    sim = Simulation(sc, seed=3)
+    checked = 0
+    for t in (5.0, 20.0, 47.3):
+        sim.run(until_s=t)
+        view = sim.table()
+        got = view.fields["stamp"]
+        sent_after_a_round = view.advert_step >= 1
+        np.testing.assert_array_equal(got[sent_after_a_round],
+                                      view.neighbour[sent_after_a_round] * 1000.0
+                                      + view.advert_step[sent_after_a_round])
+        assert np.isnan(got[~sent_after_a_round]).all()
+        counts = view.fields["neighbour_count"][sent_after_a_round]
+        assert ((counts >= 0) & (counts <= 3)).all()
+        checked += int(sent_after_a_round.sum())
+    assert checked > 20
+
+
+def test_hello_fields_leave_a_run_without_them_unchanged(stamp: None) -> None:
+    base = _tiny([{"kind": "bernoulli", "p": 0.3}])
+    plain = run(parse_scenario(base), 2)
+    fielded = {**base, "radio": {**base["radio"], "hello_fields": [{"kind": "stamp"}]}}
+    with_field = run(parse_scenario(fielded), 2)
+    assert plain.metrics.as_dict().keys() == with_field.metrics.as_dict().keys()
+    assert np.array_equal(plain.final_positions, with_field.final_positions)  # advertising moves nobody
+
+
+def test_each_hello_field_kind_at_most_once() -> None:
+    with pytest.raises(ScenarioError, match=r"^radio\.hello_fields: each field kind at most once"):
+        twice = [{"kind": "neighbour_count"}, {"kind": "neighbour_count"}]
+        parse_scenario({"radio": {"hello_fields": twice}})

@@ -11,7 +11,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BeforeValidator, SerializeAsAny, model_validator
 
 from netswarm.config.base import Period
-from netswarm.plugins import LATENCY_MODELS, LOSS_MODELS
+from netswarm.plugins import HELLO_FIELDS, LATENCY_MODELS, LOSS_MODELS
 from netswarm.schema import (
     NonNegativeFloat,
     PluginConfig,
@@ -73,6 +73,14 @@ def _latency_model(value: Any) -> PluginConfig:
     return LATENCY_MODELS.validate(value)
 
 
+def _hello_field(value: Any) -> PluginConfig:
+    return HELLO_FIELDS.validate(value)
+
+
+# ``radio.hello_fields``: extra values every HELLO carries (netswarm.protocol.hello_fields), by kind.
+HelloFieldConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_hello_field)]
+
+
 # A loss (latency) table is validated by the config model its ``kind`` names in the registry, built-in or
 # a plug-in's (netswarm.plugins), and dumped with that model's own fields (SerializeAsAny), so run keys and
 # logged scenarios carry every parameter.
@@ -132,6 +140,7 @@ class RadioConfig(_Frozen):
     neighbour_timeout_s: PositiveFloat = 3.5
     loss: tuple[LossConfig, ...] = ()
     latency: LatencyConfig = ConstantLatency()
+    hello_fields: tuple[HelloFieldConfig, ...] = ()
 
     @model_validator(mode="after")
     def _jitter_below_period(self) -> RadioConfig:
@@ -142,4 +151,7 @@ class RadioConfig(_Frozen):
                 raise ValueError("loss: must be empty when channel = 'ideal' (it loses nothing)")
             if self.latency != ConstantLatency():
                 raise ValueError("latency: must be zero when channel = 'ideal'")
+        kinds = [f.kind for f in self.hello_fields]
+        if len(set(kinds)) < len(kinds):
+            raise ValueError("hello_fields: each field kind at most once")
         return self

@@ -96,6 +96,7 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     # The plug-in seams (netswarm.plugins), at the paper's controller and no extra metrics.
     ("motion.controller", {"kind": "paper"}, ()),
     ("run.metrics", [], ()),
+    ("radio.hello_fields", [], ()),
 )
 
 

@@ -13,6 +13,7 @@ applying each HELLO the instant it lands, at a fraction of the cost.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from itertools import chain
 
@@ -53,6 +54,10 @@ class TableView:
     velocity: FloatArray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.float64))
     tail_hops: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     stretch_m: FloatArray = field(default_factory=lambda: np.zeros(0, dtype=np.float64))
+    # The control step each entry's HELLO advertised its state from (-1: none); empty in hand-built views.
+    advert_step: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    # Plug-in HELLO fields by name (protocol.hello_fields), one value per row; empty when none are on.
+    fields: Mapping[str, FloatArray] = field(default_factory=dict)
 
     @property
     def size(self) -> int:
@@ -121,6 +126,7 @@ class NeighbourTables:
         self._vel = np.zeros((cap, 3))
         self._tail = np.full(cap, -1, dtype=np.int64)
         self._stretch = np.zeros(cap)
+        self._advert = np.full(cap, -1, dtype=np.int64)
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
@@ -151,6 +157,7 @@ class NeighbourTables:
         self._vel = grown(self._vel, 0.0)
         self._tail = grown(self._tail, -1)
         self._stretch = grown(self._stretch, 0.0)
+        self._advert = grown(self._advert, -1)
         self._cap = cap
 
     def __len__(self) -> int:
@@ -231,6 +238,7 @@ class NeighbourTables:
         self._vel[sl] = f[:, 14:17]
         self._tail[sl] = f[:, 17].astype(np.int64)
         self._stretch[sl] = f[:, 18]
+        self._advert[sl] = f[:, 19].astype(np.int64)
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -300,5 +308,5 @@ class NeighbourTables:
             leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
             claim_epoch=self._claim_epoch[slots], ready_hops=self._ready_hops[slots],
             start_at_s=self._start_at[slots], velocity=self._vel[slots], tail_hops=self._tail[slots],
-            stretch_m=self._stretch[slots],
+            stretch_m=self._stretch[slots], advert_step=self._advert[slots],
         )

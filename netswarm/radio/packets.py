@@ -54,3 +54,6 @@ class Hello(NamedTuple):
     tail_hops: int = -1
     # The longest link to the hierarchy heard of behind the sender (protocol.hierarchy.tail_stretch), m.
     stretch_m: float = 0.0
+    # The control step whose state the fields above (beyond position) advertise: plug-in HELLO fields
+    # (protocol.hello_fields) are the values the sender computed at that step.
+    advert_step: int = -1
