@@ -297,7 +297,9 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     rep = recover(args.file, out)
     lost = f"; stopped at {rep.stopped}, {rep.lost_bytes:,} bytes unread" if rep.stopped else ""
     salvaged = f" ({rep.salvaged:,} from an unfinished chunk)" if rep.salvaged else ""
-    print(f"recovered {rep.messages:,} messages{salvaged} on {rep.channels} channels into {out}{lost}")
+    dropped = f"; {rep.dropped:,} dropped (their channel was never recorded)" if rep.dropped else ""
+    print(f"recovered {rep.messages:,} messages{salvaged} on {rep.channels} channels into {out}"
+          f"{lost}{dropped}")
     if not rep.identified:
         print("netswarm: warning: no netswarm.start record (not a netswarm run, or written by an older "
               "netswarm): netswarm info/metrics will not read it", file=sys.stderr)

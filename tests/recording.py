@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import errno
 import json
+import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -64,3 +65,16 @@ class FullDisk:
 
     def close(self) -> None:
         self.fh.close()
+
+
+def metrics_equal(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Field-by-field equality where NaN equals NaN."""
+    if a.keys() != b.keys():
+        return False
+    for k, va in a.items():
+        vb = b[k]
+        if isinstance(va, float) and isinstance(vb, float) and math.isnan(va) and math.isnan(vb):
+            continue
+        if va != vb:
+            return False
+    return True

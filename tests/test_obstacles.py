@@ -118,27 +118,7 @@ def test_nearest_obstacle_index_distance_and_normal():
     np.testing.assert_allclose(near.normal, [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
 
 
-def test_empty_collection_reports_no_obstacle_anywhere():
-    obs = Obstacles()
-    near = obs.nearest(np.zeros((2, 3)))
-    np.testing.assert_array_equal(near.index, [-1, -1])
-    assert np.isinf(near.distance_m).all()
-    assert not obs.contains(np.zeros((2, 3))).any()
-    assert not obs.first_hit(np.zeros((1, 3)), np.ones((1, 3))).hit.any()
-
-
-def test_surface_point_is_not_contained():
-    obs = Obstacles((Sphere(np.zeros(3), 1.0),))
-    np.testing.assert_array_equal(obs.contains(np.array([[1.0, 0.0, 0.0], [0.99, 0.0, 0.0]])), [False, True])
-
-
 # ------------------------------------------------------------------------------ segment hits
-def test_segment_through_sphere_first_hits_the_near_side():
-    hit = Obstacles((Sphere(np.zeros(3), 1.0),)).first_hit(np.array([[-3.0, 0.0, 0.0]]),
-                                                            np.array([[3.0, 0.0, 0.0]]))
-    assert hit.index[0] == 0
-    assert hit.t[0] == pytest.approx(1.0 / 3.0)
-    np.testing.assert_allclose(hit.point[0], [-1.0, 0.0, 0.0])
 
 
 @pytest.mark.parametrize(("start", "end", "expected"), [
@@ -167,13 +147,6 @@ def test_segment_against_yawed_box_hits_its_rotated_face():
     t = segment_entry(b, np.array([[-4.0, 0.0, 0.0]]), np.array([[4.0, 0.0, 0.0]]))[0]
     assert t == pytest.approx(0.25)
     assert np.isnan(segment_entry(b, np.array([[-4.0, 1.5, 0.0]]), np.array([[4.0, 1.5, 0.0]]))[0])
-
-
-def test_first_hit_picks_the_obstacle_met_first_along_the_segment():
-    obs = Obstacles((Sphere(np.array([8.0, 0.0, 0.0]), 1.0), Box(np.array([4.0, 0.0, 0.0]), np.ones(3))))
-    hit = obs.first_hit(np.array([[0.0, 0.0, 0.0]]), np.array([[10.0, 0.0, 0.0]]))
-    assert hit.index[0] == 1
-    np.testing.assert_allclose(hit.point[0], [3.0, 0.0, 0.0])
 
 
 # ------------------------------------------------------------------------------ invariants (hypothesis)
@@ -229,16 +202,6 @@ def test_outside_the_distance_grows_at_unit_rate_along_the_normal(shape, p):
     if d > 1e-3:
         d_out, _ = _q(shape, np.asarray(p) + 0.5 * n)
         assert d_out == pytest.approx(d + 0.5, abs=1e-9)
-
-
-@settings(max_examples=100, deadline=None)
-@given(shape_list=st.lists(shapes(), min_size=1, max_size=3), pts=st.lists(points3, min_size=1, max_size=5))
-def test_contains_iff_nearest_distance_is_negative(shape_list, pts):
-    obs = Obstacles(tuple(shape_list))
-    p = np.array(pts)
-    dist, _ = obs.query_all(p)
-    np.testing.assert_array_equal(obs.contains(p), dist.min(axis=1) < 0.0)
-    np.testing.assert_allclose(obs.nearest(p).distance_m, dist.min(axis=1))
 
 
 @settings(max_examples=150, deadline=None)

@@ -26,9 +26,9 @@ import netswarm
 from netswarm.cli import EXIT_BAD_INPUT, main
 from netswarm.record.mcap_sink import McapRecorder
 from netswarm.record.recover import default_output, recover
-from netswarm.record.replay import UNKNOWN_BEFORE_END, metrics_equal, metrics_from_log, read_metadata
+from netswarm.record.replay import UNKNOWN_BEFORE_END, metrics_from_log, read_metadata
 from netswarm.sim import run
-from tests.recording import FullDisk, decoded_messages, small_scenario
+from tests.recording import FullDisk, decoded_messages, metrics_equal, small_scenario
 
 ROOT = Path(netswarm.__file__).resolve().parents[1]
 CLI = "import sys; from netswarm.cli import main; raise SystemExit(main(sys.argv[1:]))"

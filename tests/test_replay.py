@@ -10,9 +10,9 @@ import pytest
 
 from netswarm.cli import EXIT_BAD_INPUT, main
 from netswarm.record.mcap_sink import McapRecorder
-from netswarm.record.replay import metrics_equal, metrics_from_log
+from netswarm.record.replay import metrics_from_log
 from netswarm.sim import run
-from tests.recording import small_scenario
+from tests.recording import metrics_equal, small_scenario
 
 CASES: dict[str, dict[str, dict[str, Any]]] = {
     "lossy_uniform_latency": {},

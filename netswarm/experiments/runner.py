@@ -95,10 +95,6 @@ class SweepReport:
     wall_s: float = 0.0
     workers: int = 0
 
-    @property
-    def not_run(self) -> int:
-        return self.total - self.skipped - self.finished - self.failed - self.died
-
 
 def submission_order(specs: Sequence[RunSpec], done: Collection[str] = ()) -> list[RunSpec]:
     """The specs whose key is not in ``done``, seed-major (every point's first seed, then every point's

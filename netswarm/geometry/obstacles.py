@@ -19,7 +19,7 @@ For every shape ``query(points)`` gives the *exact* signed distance (negative in
 nearest face), vectorised over rows of ``points`` (N, 3). ``points - distance * normal`` is the nearest
 surface point. Where the nearest point is not unique (a sphere's centre) a fixed axis is returned, so the
 result is always a unit vector. ``line_interval`` gives the parameter interval of a line inside the shape,
-from which :meth:`Obstacles.first_hit` finds where a segment first touches an obstacle.
+from which :func:`segment_entry` finds where a segment first touches an obstacle.
 
 The efficiency helpers at the end are eqs. (10)-(11) for a circular obstacle. Everything here is pure numpy.
 """
@@ -40,7 +40,6 @@ __all__ = [
     "HasShape",
     "NearestObstacle",
     "Obstacles",
-    "SegmentHit",
     "Shape",
     "Sphere",
     "bypass_angle_rad",
@@ -268,25 +267,6 @@ class Obstacles:
         idx = dist.argmin(axis=1)
         rows = np.arange(n)
         return NearestObstacle(idx.astype(np.int64), dist[rows, idx], normal[rows, idx])
-
-    def contains(self, points: FloatArray) -> BoolArray:
-        """True where a point lies strictly inside some obstacle (signed distance < 0)."""
-        return self.nearest(points).distance_m < 0.0
-
-    def first_hit(self, start: FloatArray, end: FloatArray) -> SegmentHit:
-        """Where each segment start -> end first touches an obstacle (Algorithm 4.1's "encounter")."""
-        a, b = _rows(start), _rows(end)
-        n = a.shape[0]
-        best_t = np.full(n, np.inf)
-        best_k = np.full(n, -1, dtype=np.int64)
-        for k, shape in enumerate(self.shapes):
-            t = segment_entry(shape, a, b)
-            better = np.isfinite(t) & (t < best_t)
-            best_t = np.where(better, t, best_t)
-            best_k = np.where(better, k, best_k)
-        hit = best_k >= 0
-        t_out = np.where(hit, best_t, np.nan)
-        return SegmentHit(best_k, t_out, a + t_out[:, None] * (b - a))
 
 
 # --------------------------------------------------------------------------------------------- config

@@ -177,7 +177,6 @@ class RepeatedRows:
         for name, const in row._consts.items():
             template[name] = np.void(const)
         self._template = template
-        self.value_names = tuple(n for n, _ in fields if not n.startswith("_h:"))
 
     def empty(self, n: int) -> NDArray[np.void]:
         """``n`` rows with every tag in place and every value zero; fill the value columns, then encode."""

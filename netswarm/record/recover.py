@@ -54,6 +54,7 @@ class Recovery:
     source_bytes: int = 0
     stopped: str = ""  # why reading stopped before the input's end ("" when it reached the footer)
     salvaged: int = 0  # messages taken from an unfinished or cut chunk
+    dropped: int = 0  # messages whose channel was never seen (not copied)
     identified: bool = False  # the input holds netswarm's start record
 
     @property
@@ -77,7 +78,6 @@ class _Copier:
         self.report = report
         self.schemas: dict[int, int] = {0: 0}
         self.channels: dict[int, int] = {}
-        self.dropped = 0  # messages whose channel was never seen
 
     def add(self, record: Any) -> None:
         w = self.w
@@ -92,7 +92,7 @@ class _Copier:
         elif isinstance(record, Message):
             channel = self.channels.get(record.channel_id)
             if channel is None:
-                self.dropped += 1
+                self.report.dropped += 1
                 return
             w.add_message(channel, record.log_time, record.data, record.publish_time, record.sequence)
             self.report.messages += 1
@@ -260,6 +260,7 @@ def recover(source: Path, output: Path) -> Recovery:
                 writer.add_metadata(RECOVERY_RECORD, {
                     "source": source.name, "source_bytes": str(size), "read_bytes": str(report.read_bytes),
                     "messages": str(report.messages), "salvaged_messages": str(report.salvaged),
+                    "dropped_messages": str(report.dropped),
                     "stopped": report.stopped or "at the footer (nothing lost)",
                     "recovered_by": f"netswarm {__version__}",
                 })

@@ -445,16 +445,3 @@ def format_info(li: LogInfo) -> str:
     lines.append("scenario (TOML)")
     lines += ["  " + ln for ln in m.get("scenario_toml", "").rstrip().splitlines()]
     return "\n".join(lines)
-
-
-def metrics_equal(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Field-by-field equality where NaN equals NaN."""
-    if a.keys() != b.keys():
-        return False
-    for k, va in a.items():
-        vb = b[k]
-        if isinstance(va, float) and isinstance(vb, float) and math.isnan(va) and math.isnan(vb):
-            continue
-        if va != vb:
-            return False
-    return True

@@ -112,7 +112,6 @@ class GuardedFile:
     def __init__(self, fh: BinaryIO) -> None:
         self.fh = fh
         self.error: OSError | None = None
-        self.bytes_written = 0
 
     def write(self, data: bytes | bytearray) -> int:
         try:
@@ -120,7 +119,6 @@ class GuardedFile:
         except OSError as err:
             self.error = self.error or err
             raise
-        self.bytes_written += n
         return n
 
     def seek(self, offset: int, whence: int = 0) -> int:

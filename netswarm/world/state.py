@@ -31,9 +31,6 @@ class WorldState:
         self.odometer_m = np.zeros(n)
         self._rows: list[list[float]] | None = None
 
-    def position_at(self, t_s: float) -> FloatArray:
-        return self.pos + self.vel * (t_s - self.t0_s)
-
     def advance(self, t_s: float) -> None:
         """Move every robot along its held velocity up to ``t_s``; accumulate distance travelled."""
         dt = t_s - self.t0_s
