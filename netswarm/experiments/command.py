@@ -49,7 +49,7 @@ from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerpr
 from netswarm.fingerprint import code_fingerprint
 from netswarm.outputs import check_output_dir, check_output_file
 
-__all__ = ["add_arguments", "check_scheduler", "sweep_command"]
+__all__ = ["OTHER_CODE", "add_arguments", "check_scheduler", "other_code_keys", "sweep_command"]
 
 EXIT_WRITE_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -160,7 +160,7 @@ def _run(args: argparse.Namespace) -> int:
                 if gone and not args.quiet:
                     print(f"{sweep.name}: pruned {gone} stale rows", file=sys.stderr)
             already = len(peek.finished_keys() & keys)
-            rerun = _other_code(peek.finished_codes(), keys, args, store_path, sweep.name)
+            rerun = other_code_keys(peek.finished_codes(), keys, args, store_path, sweep.name)
             if args.other_code == "rerun":
                 already -= len(rerun)
             else:
@@ -214,10 +214,11 @@ def _code_label(code: str | None) -> str:
     return code if code is not None else "code from before fingerprints"
 
 
-def _other_code(codes: dict[str, str | None], keys: set[str], args: argparse.Namespace, store_path: Path,
-                name: str) -> set[str]:
+def other_code_keys(codes: dict[str, str | None], keys: set[str], args: argparse.Namespace, store_path: Path,
+                    name: str) -> set[str]:
     """The keys of this sweep's finished rows made by other code; refuses the store unless
-    ``--other-code`` says what to do with them."""
+    ``--other-code`` says what to do with them (``args.other_code``, ``args.quiet``; the obstacle campaign
+    shares the rule)."""
     mine = code_fingerprint()
     other = {k for k in keys if k in codes and codes[k] != mine}
     if not other:

@@ -25,10 +25,11 @@ and checks the promise on each, for three organisations of the swarm:
   deployment disc and of the destination (:data:`SPACE` holds the ranges);
 * a **run** (:func:`run_one`) is one layout with one strategy; it **succeeds** when every robot arrives,
   none is ever inside the obstacle (true positions) and no member is lost (:func:`succeeded`);
-* :func:`main` runs ``--layouts`` layouts x both strategies one at a time into the sweep store of
-  :mod:`netswarm.experiments.store` (a killed campaign resumes where it stopped) and ``report`` writes the
-  results block of ``docs/obstacle-results.md``: success rate, travel time and E_oa distributions and
-  every failure with its layout.
+* :func:`main` runs ``--layouts`` layouts x the strategies on the sweep engine
+  (:func:`netswarm.experiments.runner.execute`) into the store of :mod:`netswarm.experiments.store` (a
+  killed campaign resumes where it stopped; rows of other code are refused, ``--other-code``) and
+  ``report`` writes the results block of ``docs/obstacle-results.md``: success rate, travel time and
+  E_oa distributions and every failure with its layout.
 
 Usage::
 
@@ -45,7 +46,6 @@ import json
 import math
 import re
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,8 +56,9 @@ from pydantic import TypeAdapter
 
 from netswarm.config import ScenarioError, parse_scenario
 from netswarm.config.obstacles import ObstacleConfig
-from netswarm.experiments.runner import result_record
-from netswarm.experiments.store import Store, results
+from netswarm.experiments.command import OTHER_CODE, other_code_keys
+from netswarm.experiments.runner import execute, result_record
+from netswarm.experiments.store import Store, StoreError, results
 from netswarm.experiments.sweep import RunSpec, run_fingerprint
 from netswarm.rng import Streams
 
@@ -347,6 +348,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--n-robots", type=int, nargs=2, default=list(SPACE.n_robots), metavar=("MIN", "MAX"))
     r.add_argument("--strategies", nargs="+", choices=STRATEGIES, default=list(STRATEGIES))
     r.add_argument("--store", type=Path, default=Path("out/obstacle_campaign.sqlite"))
+    r.add_argument("--workers", type=int, default=1, help="local Dask workers (default 1)")
+    r.add_argument("--other-code", choices=OTHER_CODE, default="refuse",
+                   help="finished rows made by other simulator code: refuse (default), keep or rerun")
+    r.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
     w = sub.add_parser("report", help="write the results block into the results page")
     w.add_argument("--store", type=Path, default=Path("out/obstacle_campaign.sqlite"))
     w.add_argument("--doc", type=Path, default=Path("docs/obstacle-results.md"))
@@ -359,30 +364,41 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{args.doc}: {len(rows)} runs reported")
         return 0
     space = LayoutSpace(n_robots=(args.n_robots[0], args.n_robots[1]))
+    specs = [_spec(args.campaign_seed, index, strategy, lay, space)
+             for index in range(args.first, args.first + args.layouts)
+             for lay in (layout(args.campaign_seed, index, space),) for strategy in args.strategies]
+    try:
+        return _run_campaign(specs, args)
+    except StoreError as err:
+        print(f"netswarm: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _print_run(spec: RunSpec, status: str, rec: dict[str, Any] | None) -> None:
+    o = spec.overrides
+    if rec is None:
+        print(f"{spec.point_id}: {status.upper()}", flush=True)
+        return
+    print(f"{spec.point_id:>18} N={o['n_robots']:2d} {o['dimensions']}-D {o['shape']['kind']:8s} "
+          f"ok={succeeded(rec)!s:5} T={rec['travel_time_s']:7.1f} arr={rec['arrived_fraction']:.2f} "
+          f"in={rec['robots_inside_obstacle']} loss={rec['member_loss']} "
+          f"Eoa={rec['obstacle_efficiency']:.3f} wall={rec['wall_time_s']:.1f}s", flush=True)
+
+
+def _run_campaign(specs: list[RunSpec], args: argparse.Namespace) -> int:
+    """The runs on the sweep engine (:func:`netswarm.experiments.runner.execute`, ``--workers`` local
+    workers), each row committed as it finishes; rows of other code are refused as ``netswarm sweep``
+    refuses them (``--other-code``)."""
+    keys = {s.key for s in specs}
+    rerun: set[str] = set()
     with Store(args.store) as store:
-        done = store.finished_keys()
-        start = time.monotonic()
-        ran = 0
-        for index in range(args.first, args.first + args.layouts):
-            lay = layout(args.campaign_seed, index, space)
-            for strategy in args.strategies:
-                spec = _spec(args.campaign_seed, index, strategy, lay, space)
-                if spec.key in done:
-                    continue
-                try:
-                    rec = run_one(spec.scenario, spec.seed)
-                except Exception as exc:  # a run that raises is a finding: keep it, go on
-                    store.put_failure(spec, "failed", f"{type(exc).__name__}: {exc}")
-                    print(f"{spec.point_id}: FAILED {exc}", flush=True)
-                    continue
-                store.put_result(spec, rec)
-                ran += 1
-                print(f"{spec.point_id:>18} N={lay['n_robots']:2d} {lay['dimensions']}-D "
-                      f"{lay['shape']['kind']:8s} ok={succeeded(rec)!s:5} T={rec['travel_time_s']:7.1f} "
-                      f"arr={rec['arrived_fraction']:.2f} in={rec['robots_inside_obstacle']} "
-                      f"loss={rec['member_loss']} Eoa={rec['obstacle_efficiency']:.3f} "
-                      f"wall={rec['wall_time_s']:.1f}s", flush=True)
-        print(f"{ran} runs in {time.monotonic() - start:.0f} s", file=sys.stderr)
+        rerun = other_code_keys(store.finished_codes(), keys, args, args.store, CAMPAIGN)
+        if args.other_code != "rerun":
+            rerun = set()
+        report = execute(specs, store, n_workers=args.workers, run_fn=run_one, on_result=_print_run,
+                         rerun=rerun)
+    print(f"{report.finished} runs in {report.wall_s:.0f} s ({report.skipped} already in the store, "
+          f"{report.failed + report.died} failed)", file=sys.stderr)
     return 0
 
 
