@@ -65,6 +65,9 @@ _Z = np.array([0.0, 0.0, 1.0])
 _X = np.array([1.0, 0.0, 0.0])
 # Gains of the corrections that hold the walk at the standoff distance and in its plane; an error of one
 # standoff turns the direction by 45 degrees, enough to cancel the outward drift of each straight step.
+# How close to U counts as having gone round (``obstacles.loop_radius_m`` unset): a tenth of the standoff,
+# well inside the walk's own step (V_max x control period is 10 m against a 250 m standoff).
+LOOP_FRACTION = 0.1
 _K_RADIAL = 1.0
 _K_PLANE = 1.0
 
@@ -183,7 +186,7 @@ class BoundaryParams:
 
     @property
     def loop_radius(self) -> float:
-        return 0.1 * self.standoff if self.loop_radius_m is None else self.loop_radius_m
+        return LOOP_FRACTION * self.standoff if self.loop_radius_m is None else self.loop_radius_m
 
 
 @dataclass(frozen=True)
