@@ -85,7 +85,8 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
     the latency model, jammed regions; arrivals go into ``tables``. Faults are timed on the travel clock."""
     n, rc = sc.swarm.n_robots, sc.radio.range_m
     rngs = {f"radio.loss.{i}": streams.generator(f"radio.loss.{i}") for i in range(len(sc.radio.loss))}
-    loss = build_loss_chain(sc.radio.loss, n_robots=n, range_m=rc, rng_for=rngs)
+    # Loss models that change in time read the simulated clock (LossContext.clock).
+    loss = build_loss_chain(sc.radio.loss, n_robots=n, range_m=rc, rng_for=rngs, clock=lambda: float(env.now))
     faults = sc.faults
     if faults.loss_bursts:
         loss = LossChain([*loss.models, WindowedLossModel(
@@ -130,7 +131,7 @@ def build_roles(sc: Scenario, path: Path, positions: FloatArray) -> Roles:
     controller: Controller
     if lc.strategy is Strategy.LEADERLESS:
         ctl = sc.motion.controller
-        controller = CONTROLLERS.get(ctl.kind).build(ctl, ControllerContext(sc, path))
+        controller = CONTROLLERS.plugin_of(ctl, "motion.controller").build(ctl, ControllerContext(sc, path))
     else:
         # §III-B: one leader knows P; hop indices travel in the HELLOs (protocol.hierarchy).
         leader = choose_leader(positions, path.waypoints, leader_id=lc.leader_id, choice=lc.choice)

@@ -146,6 +146,18 @@ class Registry(Generic[B]):
                               f"adds one through the {self.group!r} entry-point group)")
         return plugin
 
+    def plugin_of(self, cfg: Any, where: str) -> Plugin[B]:
+        """The plug-in that builds the validated config ``cfg``, or a one-line ``ValueError`` naming
+        ``where`` (``radio.loss.0``): a config the registry does not know is never skipped."""
+        kind = getattr(cfg, "kind", None)
+        try:
+            plugin = self.get(kind) if isinstance(kind, str) else None
+        except PluginError as err:
+            raise ValueError(f"{where}.kind: {err}") from None
+        if plugin is None or not isinstance(cfg, plugin.config):
+            raise ValueError(f"{where}.kind: unknown {self.what} {cfg!r}")
+        return plugin
+
     def validate(self, value: Any) -> PluginConfig:
         """A scenario table (or an already validated config) as its kind's config model.
 

@@ -97,12 +97,12 @@ class SwarmRun:
         self.observer = RunMetricsObserver(scenario, self.path, self.leader)
         # Extra metrics (run.metrics): consumers of every control step's snapshot (netswarm.plugins).
         self.extra_metrics: list[tuple[str, MetricConsumer]] = [
-            (m.kind, METRICS.get(m.kind).build(m, MetricContext(scenario, self.path)))
-            for m in scenario.run.metrics]
+            (m.kind, METRICS.plugin_of(m, f"run.metrics.{i}").build(m, MetricContext(scenario, self.path)))
+            for i, m in enumerate(scenario.run.metrics)]
         # Plug-in HELLO fields (radio.hello_fields): what each robot advertises beyond the protocols' own.
         self.advertised = AdvertisedValues(
-            [HELLO_FIELDS.get(c.kind).build(c, HelloFieldContext(scenario))
-             for c in scenario.radio.hello_fields], n,
+            [HELLO_FIELDS.plugin_of(c, f"radio.hello_fields.{i}").build(c, HelloFieldContext(scenario))
+             for i, c in enumerate(scenario.radio.hello_fields)], n,
             horizon_steps=math.ceil(scenario.radio.neighbour_timeout_s / scenario.motion.control_period_s)
             + 2)
         names = self.advertised.names

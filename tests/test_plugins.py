@@ -360,3 +360,33 @@ def test_each_hello_field_kind_at_most_once() -> None:
     with pytest.raises(ScenarioError, match=r"^radio\.hello_fields: each field kind at most once"):
         twice = [{"kind": "neighbour_count"}, {"kind": "neighbour_count"}]
         parse_scenario({"radio": {"hello_fields": twice}})
+
+
+class ClockWatch(PluginConfig):
+    kind: Literal["clock_watch"] = "clock_watch"
+
+
+class ClockWatchModel:
+    name = "clock_watch"
+    uses_distance = False
+    seen: list[float] = []
+
+    def __init__(self, cfg: ClockWatch, ctx: LossContext) -> None:
+        self.clock = ctx.clock
+
+    def keep(self, sender: int, receivers: Any, distance_m: Any) -> Any:
+        ClockWatchModel.seen.append(self.clock())
+        return np.ones(receivers.shape[0], dtype=bool)
+
+
+def test_a_loss_model_reads_the_simulated_clock() -> None:
+    LOSS_MODELS.register(Plugin(ClockWatch, ClockWatchModel))
+    ClockWatchModel.seen = []
+    try:
+        r = run(parse_scenario(_tiny([{"kind": "clock_watch"}])), 1)
+    finally:
+        LOSS_MODELS._plugins.pop("clock_watch")
+    seen = np.array(ClockWatchModel.seen)
+    assert 0 < seen.shape[0] <= r.counters.sent  # at most one call per broadcast
+    # Simulated seconds, in order, from the first HELLOs to the end of the run (not a constant).
+    assert (np.diff(seen) >= 0).all() and 0.0 <= seen[0] < 1.0 and seen[-1] > 50.0

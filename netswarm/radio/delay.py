@@ -69,13 +69,7 @@ class ExponentialDelay:
 
 def build_delay_model(cfg: LatencyConfig, rng: np.random.Generator) -> DelayModel:
     """The delay model of ``cfg`` through the latency registry (built-ins and plug-ins alike)."""
-    kind = getattr(cfg, "kind", None)
-    try:
-        plugin = LATENCY_MODELS.get(kind) if isinstance(kind, str) else None
-    except ValueError as err:
-        raise ValueError(f"radio.latency.kind: {err}") from None
-    if plugin is None or not isinstance(cfg, plugin.config):
-        raise ValueError(f"radio.latency.kind: unknown model {cfg!r}")
+    plugin = LATENCY_MODELS.plugin_of(cfg, "radio.latency")
     model: DelayModel = plugin.build(cfg, LatencyContext(rng))
     return model
 

@@ -214,13 +214,7 @@ def build_loss_chain(configs: Sequence[LossConfig], *, n_robots: int, range_m: f
     nothing; a kind the registry does not know is an error, never dropped."""
     models: list[LossModel] = []
     for i, cfg in enumerate(configs):
-        kind = getattr(cfg, "kind", None)
-        try:
-            plugin = LOSS_MODELS.get(kind) if isinstance(kind, str) else None
-        except ValueError as err:
-            raise ValueError(f"radio.loss.{i}.kind: {err}") from None
-        if plugin is None or not isinstance(cfg, plugin.config):
-            raise ValueError(f"radio.loss.{i}.kind: unknown model {cfg!r}")
+        plugin = LOSS_MODELS.plugin_of(cfg, f"radio.loss.{i}")
         model = plugin.build(cfg, LossContext(n_robots, range_m, rng_for[f"radio.loss.{i}"], clock))
         if model is not None:
             models.append(model)
