@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import pytest
@@ -369,7 +369,7 @@ class ClockWatch(PluginConfig):
 class ClockWatchModel:
     name = "clock_watch"
     uses_distance = False
-    seen: list[float] = []
+    seen: ClassVar[list[float]] = []
 
     def __init__(self, cfg: ClockWatch, ctx: LossContext) -> None:
         self.clock = ctx.clock
