@@ -267,9 +267,15 @@ def test_ctrl_c_while_the_file_is_finished_still_leaves_it_whole_under_its_name(
     sc = small_scenario(run={"max_time_s": 20.0})
     target = tmp_path / "r.mcap"
     rec = McapRecorder(sc, sc.seed, path=target)
-    with pytest.raises(KeyboardInterrupt), rec:
-        run(sc, recorder=rec)
-        rec._writer = _SignalsWhileClosing(rec._writer)
+    # Python's Ctrl-C handler, whatever this process inherited: a suite started in the background (nohup,
+    # a shell's &) starts with SIGINT ignored, and the interrupt would never arrive.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), rec:
+            run(sc, recorder=rec)
+            rec._writer = _SignalsWhileClosing(rec._writer)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     # Leaving the block normally began the close; the interrupt came after the file was finished.
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.mcap"]
     assert read_metadata(target)["complete"] == "true"
