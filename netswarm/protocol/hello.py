@@ -20,6 +20,10 @@ from netswarm.radio.packets import Hello
 
 __all__ = ["broadcast_hello"]
 
+# Beacons' jitter is drawn this many at a time, to keep generator calls off the per-beacon path. Part of
+# what a run draws: changing it changes every run's jitter, and so every run.
+JITTER_BLOCK = 256
+
 
 def broadcast_hello(
     env: simpy.Environment,
@@ -38,14 +42,14 @@ def broadcast_hello(
     The first HELLO goes out at ``phase_s`` (default: uniform in [0, period), drawn from ``rng``).
     """
     yield env.timeout(float(rng.uniform(0.0, period_s)) if phase_s is None else phase_s)
-    # Draw jitter in blocks: one generator call per 256 beacons instead of one per beacon.
-    block = rng.uniform(-jitter_s, jitter_s, 256).tolist() if jitter_s > 0 else [0.0] * 256
+    # Draw jitter in blocks: one generator call per JITTER_BLOCK beacons instead of one per beacon.
+    block = rng.uniform(-jitter_s, jitter_s, JITTER_BLOCK).tolist() if jitter_s > 0 else [0.0] * JITTER_BLOCK
     seq = 0
     while is_alive(robot):
         transmit(make_hello(robot, seq))
-        i = seq % 256
-        if i == 255 and jitter_s > 0:
-            nxt = rng.uniform(-jitter_s, jitter_s, 256).tolist()
+        i = seq % JITTER_BLOCK
+        if i == JITTER_BLOCK - 1 and jitter_s > 0:
+            nxt = rng.uniform(-jitter_s, jitter_s, JITTER_BLOCK).tolist()
             wait = period_s + block[i]
             block = nxt
         else:

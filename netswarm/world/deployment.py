@@ -24,6 +24,11 @@ from scipy.spatial import cKDTree
 
 __all__ = ["deploy", "deploy_lattice", "deployment_radius_m", "is_biconnected", "rc_graph"]
 
+# A random deployment that keeps failing to be biconnected is packed tighter: by 5 % after every 20
+# rejected draws (the module docstring's rule).
+SHRINK_EVERY = 20
+SHRINK_FACTOR = 0.95
+
 FloatArray = NDArray[np.float64]
 
 
@@ -67,8 +72,8 @@ def deploy(n: int, *, dims: int, source: FloatArray, spacing_m: float, range_m: 
         pts = source + _sample(n, dims, radius, rng)
         if is_biconnected(pts, range_m):
             return pts
-        if draw % 20 == 19:
-            spacing *= 0.95
+        if draw % SHRINK_EVERY == SHRINK_EVERY - 1:
+            spacing *= SHRINK_FACTOR
     raise RuntimeError(f"swarm.n_robots: no biconnected deployment of {n} robots in {max_draws} draws")
 
 
