@@ -99,17 +99,28 @@ def test_cli_warns_of_stale_rows_and_prune_deletes_them(
         assert set(s.statuses("s")) == {spec.key for spec in current}
 
 
-def test_cli_reuse_copies_runs_with_the_same_scenario_and_seed_from_another_store(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def _two_sweeps(tmp_path: Path, b_extra: str, code_of_seed: dict[int, str | None] | None = None
+                ) -> tuple[Path, Path, Path]:
+    """Sweep files a and b over the same tiny scenario (b with ``b_extra`` appended), a's two runs
+    stored (with the ``code`` of ``code_of_seed`` where given). Returns b's file and both stores."""
     body = 'seeds = 2\n[scenario]\nswarm.n_robots = 3\npath.length_m = 1000.0\nrun.max_time_s = 300.0\n'
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     a.write_text(f'name = "a"\n{body}', encoding="utf-8")
-    # Another sweep whose one point is a's scenario spelled differently (the default GPS model).
-    b.write_text(f'name = "b"\n{body}[grid]\n"faults.gps" = [{{ kind = "none" }}]\n', encoding="utf-8")
+    b.write_text(f'name = "b"\n{body}{b_extra}', encoding="utf-8")
     store_a, store_b = tmp_path / "a.sqlite", tmp_path / "b.sqlite"
     with Store(store_a) as s:
         for spec in expand(load_sweep(a)):
-            s.put_result(spec, run_one(spec.scenario, spec.seed))
+            rec = run_one(spec.scenario, spec.seed)
+            if code_of_seed and spec.seed in code_of_seed:
+                rec = {**rec, "code": code_of_seed[spec.seed]}
+            s.put_result(spec, rec)
+    return b, store_a, store_b
+
+
+def test_cli_reuse_copies_runs_with_the_same_scenario_and_seed_from_another_store(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # b's one point is a's scenario spelled differently (the default GPS model).
+    b, store_a, store_b = _two_sweeps(tmp_path, '[grid]\n"faults.gps" = [{ kind = "none" }]\n')
     # Every run of b is in a, so nothing is simulated and no cluster starts.
     assert main(["sweep", str(b), "--store", str(store_b), "--reuse", str(store_a)]) == 0
     assert "2 runs copied" in capsys.readouterr().err
@@ -159,15 +170,8 @@ def test_cli_refuses_a_store_with_runs_of_other_code_unless_told_to_keep_or_reru
 
 def test_cli_reuse_skips_rows_of_other_code_and_says_how_many(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    body = 'seeds = 2\n[scenario]\nswarm.n_robots = 3\npath.length_m = 1000.0\nrun.max_time_s = 300.0\n'
-    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
-    a.write_text(f'name = "a"\n{body}', encoding="utf-8")
-    b.write_text(f'name = "b"\n{body}', encoding="utf-8")
-    store_a, store_b = tmp_path / "a.sqlite", tmp_path / "b.sqlite"
-    with Store(store_a) as s:
-        for spec in expand(load_sweep(a)):
-            rec = run_one(spec.scenario, spec.seed)
-            s.put_result(spec, {**rec, "code": None} if spec.seed == 2 else rec)  # seed 2: pre-fingerprint
+    # Seed 2 of a's store comes from before fingerprints.
+    b, store_a, store_b = _two_sweeps(tmp_path, "", code_of_seed={2: None})
     assert main(["sweep", str(b), "--store", str(store_b), "--reuse", str(store_a), "--workers", "1"]) == 0
     err = capsys.readouterr().err
     assert "1 runs copied" in err and "1 matching rows skipped: made by other code" in err
