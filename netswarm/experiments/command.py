@@ -161,10 +161,7 @@ def _run(args: argparse.Namespace) -> int:
                     print(f"{sweep.name}: pruned {gone} stale rows", file=sys.stderr)
             already = len(peek.finished_keys() & keys)
             rerun = other_code_keys(peek.finished_codes(), keys, args, store_path, sweep.name)
-            if args.other_code == "rerun":
-                already -= len(rerun)
-            else:
-                rerun = set()
+            already -= len(rerun)
             stale = sum(1 for k in peek.statuses(sweep.name) if k not in keys)
             if stale and not args.quiet:
                 print(f"{sweep.name}: {stale} rows of this sweep in {store_path} are not runs of this file "
@@ -216,9 +213,9 @@ def _code_label(code: str | None) -> str:
 
 def other_code_keys(codes: dict[str, str | None], keys: set[str], args: argparse.Namespace, store_path: Path,
                     name: str) -> set[str]:
-    """The keys of this sweep's finished rows made by other code; refuses the store unless
-    ``--other-code`` says what to do with them (``args.other_code``, ``args.quiet``; the obstacle campaign
-    shares the rule)."""
+    """The keys of this sweep's finished rows made by other code that are to be run again: refuses the
+    store unless ``--other-code`` says what to do with them (``args.other_code``, ``args.quiet``; the
+    obstacle campaign shares the rule); empty unless ``rerun``."""
     mine = code_fingerprint()
     other = {k for k in keys if k in codes and codes[k] != mine}
     if not other:
@@ -237,7 +234,7 @@ def other_code_keys(codes: dict[str, str | None], keys: set[str], args: argparse
         what = "kept as done" if args.other_code == "keep" else "to be run again, their rows replaced"
         print(f"{name}: {len(other)} finished runs made by other code, {what} (--other-code "
               f"{args.other_code})", file=sys.stderr)
-    return other
+    return other if args.other_code == "rerun" else set()
 
 
 def _reuse(specs: list[RunSpec], store: Store, others: list[Path], *,

@@ -390,11 +390,8 @@ def _run_campaign(specs: list[RunSpec], args: argparse.Namespace) -> int:
     workers), each row committed as it finishes; rows of other code are refused as ``netswarm sweep``
     refuses them (``--other-code``)."""
     keys = {s.key for s in specs}
-    rerun: set[str] = set()
     with Store(args.store) as store:
         rerun = other_code_keys(store.finished_codes(), keys, args, args.store, CAMPAIGN)
-        if args.other_code != "rerun":
-            rerun = set()
         report = execute(specs, store, n_workers=args.workers, run_fn=run_one, on_result=_print_run,
                          rerun=rerun)
     print(f"{report.finished} runs in {report.wall_s:.0f} s ({report.skipped} already in the store, "
