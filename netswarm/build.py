@@ -13,11 +13,14 @@ processes and steps them.
 * :func:`build_roles` — who leads and how everyone moves (§III-A Table II, §III-B Table III and the hop
   indices, §III-C Table IV), as :class:`Roles`;
 * :func:`build_start` — the distributed travel start (``run.start = "flood"``), or None for the oracle;
-* :func:`hello_timing` — every robot's HELLO period, jitter and first phase.
+* :func:`hello_timing` — every robot's HELLO period, jitter and first phase;
+* :func:`build_hello_fields` and :func:`build_extra_metrics` — the plug-in HELLO fields
+  (``radio.hello_fields``) and extra metrics (``run.metrics``) the scenario names.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,8 +34,10 @@ from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.obstacle_motion import ObstacleMotion
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import Path
-from netswarm.plugins import CONTROLLERS
+from netswarm.metrics.extra import MetricConsumer, MetricContext
+from netswarm.plugins import CONTROLLERS, HELLO_FIELDS, METRICS
 from netswarm.protocol.election import ElectionState
+from netswarm.protocol.hello_fields import AdvertisedValues, HelloFieldContext
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
 from netswarm.protocol.neighbours import NeighbourTables
 from netswarm.protocol.start import StartProtocol
@@ -45,8 +50,9 @@ from netswarm.rng import Streams
 from netswarm.world.deployment import deploy, deploy_lattice
 from netswarm.world.faults import clock_periods
 
-__all__ = ["IDEAL_LEAD_S", "SETTLED_FRACTION", "HelloTiming", "Roles", "build_medium", "build_roles",
-           "build_start", "deploy_swarm", "hello_timing", "neighbour_tables"]
+__all__ = ["IDEAL_LEAD_S", "SETTLED_FRACTION", "HelloTiming", "Roles", "build_extra_metrics",
+           "build_hello_fields", "build_medium", "build_roles", "build_start", "deploy_swarm", "hello_timing",
+           "neighbour_tables"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -182,3 +188,23 @@ def hello_timing(sc: Scenario, streams: Streams) -> HelloTiming:
         return HelloTiming([period] * n, 0.0, period - IDEAL_LEAD_S)
     return HelloTiming(clock_periods(sc.radio.hello_period_s, n, sc.faults.clock_drift_ppm,
                                      streams.generator("faults.clock")), sc.radio.hello_jitter_s, None)
+
+
+def build_hello_fields(sc: Scenario) -> AdvertisedValues:
+    """The HELLO fields of ``radio.hello_fields``, each from its registry entry; their values are kept
+    for a neighbour timeout's worth of rounds and two more (HELLOs still in flight). Two fields of one
+    name are a one-line :class:`ScenarioError`."""
+    fields = [HELLO_FIELDS.plugin_of(c, f"radio.hello_fields.{i}").build(c, HelloFieldContext(sc))
+              for i, c in enumerate(sc.radio.hello_fields)]
+    horizon = math.ceil(sc.radio.neighbour_timeout_s / sc.motion.control_period_s) + 2
+    advertised = AdvertisedValues(fields, sc.swarm.n_robots, horizon_steps=horizon)
+    names = advertised.names
+    if len(set(names)) < len(names):
+        raise ScenarioError(f"radio.hello_fields: two fields share a name ({list(names)})")
+    return advertised
+
+
+def build_extra_metrics(sc: Scenario, path: Path) -> list[tuple[str, MetricConsumer]]:
+    """(kind, consumer) of every ``run.metrics`` entry, each from its registry entry."""
+    return [(m.kind, METRICS.plugin_of(m, f"run.metrics.{i}").build(m, MetricContext(sc, path)))
+            for i, m in enumerate(sc.run.metrics)]

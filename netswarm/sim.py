@@ -26,6 +26,8 @@ from numpy.typing import NDArray
 
 from netswarm.build import (
     SETTLED_FRACTION,
+    build_extra_metrics,
+    build_hello_fields,
     build_medium,
     build_roles,
     build_start,
@@ -33,19 +35,17 @@ from netswarm.build import (
     hello_timing,
     neighbour_tables,
 )
-from netswarm.config import NeighbourEstimate, Scenario, ScenarioError
+from netswarm.config import NeighbourEstimate, Scenario
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.contract import Controller
 from netswarm.control.follower import RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
-from netswarm.metrics.extra import MetricConsumer, MetricContext
 from netswarm.metrics.observer import RunMetricsObserver, StepFacts
-from netswarm.plugins import HELLO_FIELDS, METRICS
 from netswarm.protocol.election import step_election
 from netswarm.protocol.hello import broadcast_hello
-from netswarm.protocol.hello_fields import AdvertisedValues, AdvertState, HelloFieldContext
+from netswarm.protocol.hello_fields import AdvertState
 from netswarm.protocol.neighbours import TableView
 from netswarm.radio.medium import ChannelCounters, PairSet
 from netswarm.radio.packets import NO_HOP, Hello, Role
@@ -96,18 +96,9 @@ class SwarmRun:
         # Every built-in metric, judged on ground truth (the same observer the log reader feeds).
         self.observer = RunMetricsObserver(scenario, self.path, self.leader)
         # Extra metrics (run.metrics): consumers of every control step's snapshot (netswarm.plugins).
-        self.extra_metrics: list[tuple[str, MetricConsumer]] = [
-            (m.kind, METRICS.plugin_of(m, f"run.metrics.{i}").build(m, MetricContext(scenario, self.path)))
-            for i, m in enumerate(scenario.run.metrics)]
+        self.extra_metrics = build_extra_metrics(scenario, self.path)
         # Plug-in HELLO fields (radio.hello_fields): what each robot advertises beyond the protocols' own.
-        self.advertised = AdvertisedValues(
-            [HELLO_FIELDS.plugin_of(c, f"radio.hello_fields.{i}").build(c, HelloFieldContext(scenario))
-             for i, c in enumerate(scenario.radio.hello_fields)], n,
-            horizon_steps=math.ceil(scenario.radio.neighbour_timeout_s / scenario.motion.control_period_s)
-            + 2)
-        names = self.advertised.names
-        if len(set(names)) < len(names):
-            raise ScenarioError(f"radio.hello_fields: two fields share a name ({list(names)})")
+        self.advertised = build_hello_fields(scenario)
         self.dead_reckoning = scenario.motion.neighbour_estimate is NeighbourEstimate.DEAD_RECKONING
         self.stretch_paced = scenario.leader.leader_wait in ("stretch", "depth_stretch")
         self._gps_rng = streams.generator("faults.gps")
@@ -288,8 +279,6 @@ class SwarmRun:
         self._step_count += 1
         self.last_step_s = now
         view, believed = self._sense(now)
-        if self.advertised:
-            view = self.advertised.attach(view)
         # What the controller places its neighbours at: where they were heard, or dead-reckoned on.
         seen = view.dead_reckoned(now) if self.dead_reckoning else view
         walkers = self._protocol(now, view, seen, believed)
@@ -322,7 +311,15 @@ class SwarmRun:
         if added.added.shape[0] or expired.expired.shape[0]:
             self.rec.on_table_changes(now, added)
             self.rec.on_table_changes(now, expired)
-        return self.tables.view(), world.believed_positions()
+        view = self.current_view()
+        if self.advertised:
+            self.advertised.forget(view)
+        return view, world.believed_positions()
+
+    def current_view(self) -> TableView:
+        """Every robot's table as its controller reads it, plug-in HELLO fields included."""
+        view = self.tables.view()
+        return self.advertised.attach(view) if self.advertised else view
 
     def _protocol(self, now: float, view: TableView, seen: TableView,
                   believed: FloatArray) -> IntArray | None:

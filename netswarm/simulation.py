@@ -160,9 +160,7 @@ class Simulation:
         n = self._run.n
         if robot is not None and not 0 <= robot < n:
             raise ValueError(f"robot: must be in [0, {n - 1}], not {robot}")
-        view = self._run.tables.view()
-        if self._run.advertised:
-            view = self._run.advertised.attach(view)
+        view = self._run.current_view()
         keep = slice(None) if robot is None else view.owner == robot
         columns = {f.name: _frozen(getattr(view, f.name)[keep]) for f in fields(view) if f.name != "fields"}
         return replace(view, **columns, fields={k: _frozen(v[keep]) for k, v in view.fields.items()})

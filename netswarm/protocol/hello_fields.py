@@ -93,8 +93,7 @@ class AdvertisedValues:
 
     def attach(self, view: TableView) -> TableView:
         """``view`` with ``fields`` filled from the step each row's HELLO advertised (NaN for a HELLO sent
-        before the first round, or delayed beyond the horizon); steps no row refers to, older than the
-        horizon, are forgotten (a table only ever replaces a neighbour's HELLO by a newer one)."""
+        before the first round, or delayed beyond the horizon). Changes nothing: looking is free."""
         if not self.fields:
             return view
         steps = view.advert_step
@@ -104,11 +103,16 @@ class AdvertisedValues:
             if table is not None:
                 rows = steps == step
                 values[rows] = table[view.neighbour[rows]]
+        return replace(view, fields={name: values[:, k] for k, name in enumerate(self.names)})
+
+    def forget(self, view: TableView) -> None:
+        """Drop the steps no row of ``view`` (every table, after a round's arrivals) refers to and older
+        than the horizon: a table only ever replaces a neighbour's HELLO by a newer one."""
+        steps = view.advert_step
         oldest_in_view = int(steps.min()) if steps.shape[0] else self._last
         keep_from = min(oldest_in_view, self._last - self.horizon_steps)
         for step in [s for s in self._steps if s < keep_from]:
             del self._steps[step]
-        return replace(view, fields={name: values[:, k] for k, name in enumerate(self.names)})
 
 
 # --------------------------------------------------------------------------------------------- built in
