@@ -1,21 +1,35 @@
-"""Benchmark: simulated seconds, wall seconds, real-time factor and events processed, logging off.
+"""Benchmark: simulated seconds, wall seconds, real-time factor, events and peak memory, per case.
 
-Cases (issue #2's targets on a 2-core machine):
-  paper   N = 30, 10 km line, perfect network                  target >= 1000x real time
-  large   N = 1000 on a lattice at Rd, 10 % loss, 600 sim s    target >= 50x real time
-  scaling N = 100 ... 3000, 10 % loss, 60 sim s each           wall per sim second ~ N^1.15 or better
+Cases and targets (issue #16, on this project's 2-core machine, nothing else running):
+  paper      N = 30, 10 km line, perfect network, logging off          >= 1000x real time
+  n1000      N = 1000 on a lattice at Rd, 10 % loss, 600 sim s          >= 150x
+  n1000_mcap the same with full MCAP logging (scene at 2 Hz)            >= 50x, file < 1 GiB
+  n10k       N = 10,000, 10 % loss, 60 sim s                            >= 10x, peak <= 2 GiB
+  n100k      N = 100,000, 10 % loss, 10 sim s                           runs, peak <= 8 GiB
+  scale      N = 100 ... 30,000, 10 % loss, 30 sim s each               wall per sim second ~ N^1.1 or better
 
-Run: ``python analysis/bench.py [--quick]``. Prints numbers; asserts nothing.
+Each case runs in its own process, so its peak resident memory (``ru_maxrss``) is its own. Prints
+numbers; asserts nothing. Run: ``python analysis/bench.py [--quick] [--only CASE ...]``; ``--quick``
+shortens the long cases and stops the scaling points at N = 3000 (the skipped cases say so).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 from netswarm.config import Scenario, parse_scenario
 from netswarm.sim import run
+
+SCALE_SIZES = (100, 300, 1000, 3000, 10_000, 30_000)
+QUICK_SCALE_SIZES = (100, 300, 1000, 3000)
 
 
 def paper_case() -> Scenario:
@@ -32,33 +46,91 @@ def large_case(n: int, sim_s: float) -> Scenario:
     })
 
 
-def measure(sc: Scenario, seed: int = 1) -> tuple[float, float, int]:
+def one_case(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
+    """Run one case in this process; its numbers (the parent reads the peak memory)."""
+    mcap_path: Path | None = None
+    if case == "paper":
+        sc = paper_case()
+    elif case.startswith("n1000"):
+        sc = large_case(1000, 120.0 if quick else 600.0)
+        if case == "n1000_mcap":
+            mcap_path = out_dir / "n1000.mcap"
+    elif case == "n10k":
+        sc = large_case(10_000, 20.0 if quick else 60.0)
+    elif case == "n100k":
+        sc = large_case(100_000, 10.0)
+    elif case.startswith("scale"):
+        sc = large_case(int(case[len("scale"):]), 30.0)
+    else:
+        raise SystemExit(f"--case: unknown case {case!r}")
     t0 = time.perf_counter()
-    r = run(sc, seed)
+    if mcap_path is None:
+        r = run(sc, 1)
+        size = math.nan
+    else:
+        from netswarm.record.mcap_sink import McapRecorder
+        with McapRecorder(sc, 1, path=mcap_path, scene_rate_hz=2.0, command=["bench"]) as rec:
+            r = run(sc, 1, recorder=rec)
+        size = float(mcap_path.stat().st_size)
     wall = time.perf_counter() - t0
-    return r.metrics.sim_time_s, wall, r.events_processed
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports KiB
+    return {"sim_s": r.metrics.sim_time_s, "wall_s": wall, "events": r.events_processed,
+            "peak_bytes": peak, "file_bytes": size}
 
 
-def row(label: str, sim_s: float, wall_s: float, events: int) -> None:
-    print(f"{label:<34s} sim {sim_s:8.1f} s   wall {wall_s:7.2f} s   "
-          f"RTF {sim_s / wall_s:8.0f}x   events {events:>10,d}   ({events / wall_s:,.0f} ev/s)", flush=True)
+def child(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
+    cmd = [sys.executable, __file__, "--case", case, "--out", str(out_dir)] + (["--quick"] if quick else [])
+    return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+
+
+def row(label: str, r: dict[str, float], target: str) -> None:
+    rtf = r["sim_s"] / r["wall_s"]
+    extra = "" if math.isnan(r["file_bytes"]) else f"   file {r['file_bytes'] / 2**20:7.1f} MiB"
+    print(f"{label:<28s} sim {r['sim_s']:7.1f} s   wall {r['wall_s']:7.2f} s   RTF {rtf:7.1f}x   "
+          f"events {int(r['events']):>10,d}   peak {r['peak_bytes'] / 2**20:7.0f} MiB{extra}   "
+          f"(target {target})", flush=True)
+
+
+CASES = {
+    "paper": ("paper  N=30 line perfect", ">= 1000x"),
+    "n1000": ("N=1000 10% loss", ">= 150x"),
+    "n1000_mcap": ("N=1000 10% loss, MCAP", ">= 50x, file < 1 GiB"),
+    "n10k": ("N=10,000 10% loss", ">= 10x, peak <= 2 GiB"),
+    "n100k": ("N=100,000 10% loss", "runs 10 s, peak <= 8 GiB"),
+}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="skip the N = 3000 point and shorten the large case")
+    ap.add_argument("--quick", action="store_true",
+                    help="N = 1000 for 120 sim s, N = 10,000 for 20; no N = 100,000; scaling to N = 3000")
+    ap.add_argument("--only", nargs="+", choices=[*CASES, "scale"], help="run only these cases")
+    ap.add_argument("--case", help=argparse.SUPPRESS)
+    ap.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    row("paper  N=30 line perfect", *measure(paper_case()))
-    row("large  N=1000 10% loss", *measure(large_case(1000, 120.0 if args.quick else 600.0)))
-    sizes = [100, 300, 1000] if args.quick else [100, 300, 1000, 3000]
-    per_s: dict[int, float] = {}
-    for n in sizes:
-        sim_s, wall_s, ev = measure(large_case(n, 60.0))
-        per_s[n] = wall_s / sim_s
-        row(f"scale  N={n} 10% loss", sim_s, wall_s, ev)
-    lo, hi = sizes[0], sizes[-1]
-    exponent = math.log(per_s[hi] / per_s[lo]) / math.log(hi / lo)
-    print(f"wall-per-sim-second exponent between N={lo} and N={hi}: {exponent:.2f} (target <= 1.15)")
+    if args.case:  # child process: one case, result as JSON on stdout
+        print(json.dumps(one_case(args.case, args.quick, args.out)))
+        return
+    wanted = set(args.only or [*CASES, "scale"])
+    with tempfile.TemporaryDirectory() as tmp:
+        for case, (label, target) in CASES.items():
+            if case not in wanted:
+                continue
+            if case == "n100k" and args.quick:
+                print(f"{label:<28s} skipped (--quick)")
+                continue
+            row(label, child(case, args.quick, Path(tmp)), target)
+        if "scale" in wanted:
+            sizes = QUICK_SCALE_SIZES if args.quick else SCALE_SIZES
+            per_s: dict[int, float] = {}
+            for n in sizes:
+                r = child(f"scale{n}", args.quick, Path(tmp))
+                per_s[n] = r["wall_s"] / r["sim_s"]
+                row(f"scale  N={n:,d}", r, "exponent")
+            lo, hi = sizes[0], sizes[-1]
+            exponent = math.log(per_s[hi] / per_s[lo]) / math.log(hi / lo)
+            print(f"wall-per-sim-second exponent between N={lo:,d} and N={hi:,d}: {exponent:.2f} "
+                  f"(target <= 1.1)")
 
 
 if __name__ == "__main__":

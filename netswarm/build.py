@@ -101,7 +101,7 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
     return Medium(
         env, range_m=rc, max_speed_mps=sc.motion.v_max_mps, period_s=sc.motion.control_period_s, loss=loss,
         delay=build_delay_model(sc.radio.latency, streams.generator("radio.latency")),
-        deliver=tables.receive,
+        deliver=tables.receive, deliver_rows=tables.receive_rows,
         jam=JammedRegions(faults.jammed, dims=sc.swarm.dimensions, clock=travel_clock_s))
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from netswarm.config import Scenario
 from netswarm.fingerprint import code_fingerprint
 from netswarm.metrics import RunMetrics
-from netswarm.radio.medium import ChannelCounters
+from netswarm.radio.counters import ChannelCounters
 from netswarm.version import __version__
 
 __all__ = ["RESERVED_NAMES", "RunResult", "describe"]

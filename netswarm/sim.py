@@ -47,8 +47,9 @@ from netswarm.protocol.election import step_election
 from netswarm.protocol.hello import broadcast_hello
 from netswarm.protocol.hello_fields import AdvertState
 from netswarm.protocol.neighbours import TableView
-from netswarm.radio.medium import ChannelCounters, PairSet
-from netswarm.radio.packets import NO_HOP, Hello, Role
+from netswarm.radio.counters import ChannelCounters
+from netswarm.radio.packets import NO_HOP, Hello, Role, hello_rows
+from netswarm.radio.pairs import PairSet
 from netswarm.record.recorder import NullRecorder, Recorder, StepSnapshot
 from netswarm.result import RESERVED_NAMES, RunResult, describe
 from netswarm.rng import Streams
@@ -130,11 +131,17 @@ class SwarmRun:
                 candidates=lambda: ids[self.world.alive & (ids != self.leader)], fail=self.fail_robot,
                 rng=streams.generator("faults.failures")))
         timing = hello_timing(scenario, streams)
+        # The medium decides a period's HELLOs together where it can (radio.batch); a log, jammed
+        # regions or a loss model that cannot draw for many at once take the per-packet path.
+        self.medium.hello_rows = self.hello_rows
+        self._advert_rows, self._advert_rows_step = np.zeros((0, 13)), -1
+        self.medium.batched = self.medium.batchable
+        send = self.medium.post if self.medium.batched else self.transmit_hello
         for i in range(n):
             self.env.process(broadcast_hello(
                 self.env, i, period_s=timing.period_s[i], jitter_s=timing.jitter_s,
-                rng=streams.generator("hello", i), make_hello=self.make_hello,
-                transmit=self.medium.transmit, is_alive=self.is_alive, phase_s=timing.phase_s))
+                rng=streams.generator("hello", i), send=send, is_alive=self.is_alive,
+                phase_s=timing.phase_s))
         self.env.process(integrate_motion(self.env, scenario.motion.control_period_s, self.step))
         # The pair radius lets a log reader rebuild the medium's candidate pairs (closest approach).
         recorder.on_run_event(0.0, "start", {"seed": seed, "scenario": scenario.name,
@@ -181,6 +188,7 @@ class SwarmRun:
         if not self.world.alive[robot]:
             return
         now = self.env.now
+        self.medium.catch_up()  # the HELLOs sent so far went out from the world as it was
         self.world.stop(robot, now)
         self.world.alive[robot] = False
         self.n_failed += 1
@@ -189,23 +197,56 @@ class SwarmRun:
         self.role[robot] = int(Role.FAILED)
         self._event(now, "failed", {"robot": robot, "travel_time_s": now - self.travel_start_s})
 
+    def transmit_hello(self, robot: int, seq: int) -> None:
+        """The per-packet path: build the HELLO now and let the medium decide it at once."""
+        self.medium.transmit(self.make_hello(robot, seq))
+
+    def _advertised_matrix(self) -> FloatArray:
+        """:meth:`_advertised_columns` as an (N, 13) float array, for :meth:`hello_rows`."""
+        n = self.n
+        start, hier, vel = self.start, self.hierarchy, self.world.vel
+        out = np.empty((n, 13))
+        out[:, 0], out[:, 1], out[:, 2] = self.role, self.hop, self.controller.arrived
+        out[:, 3], out[:, 4], out[:, 5] = self.leader_seq, self.claim_leader, self.claim_epoch
+        out[:, 6] = start.ready_hops if start is not None else 0.0
+        out[:, 7] = start.start_at_s if start is not None else np.inf
+        out[:, 8:11] = vel
+        out[:, 11] = hier.tail if hier is not None else NO_HOP
+        out[:, 12] = hier.stretch_m if hier is not None else 0.0
+        return out
+
+    def _advertised_columns(self) -> list[list[Any]]:
+        """Per robot, what its HELLOs carry beyond id, sequence, time and position (the protocols'
+        state as of the last control step), in :class:`Hello`'s field order."""
+        n = self.n
+        start = self.start
+        ready = start.ready_hops.tolist() if start is not None else [0] * n
+        start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * n
+        vel = self.world.vel
+        tail = self.hierarchy.tail.tolist() if self.hierarchy is not None else [NO_HOP] * n
+        stretch = self.hierarchy.stretch_m.tolist() if self.hierarchy is not None else [0.0] * n
+        return [self.role.tolist(), self.hop.tolist(), self.controller.arrived.tolist(),
+                self.leader_seq.tolist(), self.claim_leader.tolist(), self.claim_epoch.tolist(),
+                ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(), vel[:, 2].tolist(), tail, stretch]
+
+    def hello_rows(self, t_s: FloatArray, senders: IntArray, seqs: IntArray) -> FloatArray:
+        """The batched medium's HELLOs (``radio.packets.hello_rows``): the same fields as
+        :meth:`make_hello` would have built for each at its send time."""
+        if self._advert_rows_step != self._step_count:
+            self._advert_rows = self._advertised_matrix()
+            self._advert_rows_step = self._step_count
+        world = self.world
+        return hello_rows(t_s, senders, seqs, t0_s=world.t0_s, believed_m=world.pos + world.gps_offset,
+                          velocity_mps=world.vel, advertised=self._advert_rows,
+                          advert_step=self._step_count)
+
     def make_hello(self, robot: int, seq: int) -> Hello:
         now = self.env.now
         x, y, z = self.world.believed_position_at(robot, now)
         if self._advertised_step != self._step_count:
             # What a HELLO advertises beyond position changes only at control steps: convert it once
             # per step rather than indexing numpy arrays on every HELLO.
-            start = self.start
-            ready = start.ready_hops.tolist() if start is not None else [0] * self.n
-            start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * self.n
-            vel = self.world.vel
-            tail = self.hierarchy.tail.tolist() if self.hierarchy is not None else [NO_HOP] * self.n
-            stretch = self.hierarchy.stretch_m.tolist() if self.hierarchy is not None else [0.0] * self.n
-            self._advertised = list(zip(self.role.tolist(), self.hop.tolist(),
-                                        self.controller.arrived.tolist(), self.leader_seq.tolist(),
-                                        self.claim_leader.tolist(), self.claim_epoch.tolist(),
-                                        ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(),
-                                        vel[:, 2].tolist(), tail, stretch, strict=True))
+            self._advertised = list(zip(*self._advertised_columns(), strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot], self._advertised_step)
 
@@ -276,6 +317,9 @@ class SwarmRun:
         (hop indices, elections), control (the controller, then Table IV), actuate (velocities, the
         medium's index), observe (arrivals, metrics, the recorder), then the phase: start or stop.
         Returns whether the run goes on."""
+        # The period's HELLOs are decided from the world and the state they were sent from, before
+        # either moves on (a no-op on the per-packet path).
+        self.medium.catch_up()
         self._step_count += 1
         self.last_step_s = now
         view, believed = self._sense(now)

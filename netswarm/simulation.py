@@ -172,7 +172,10 @@ class Simulation:
             return self._result.metrics
         if r.medium.pairs is None:
             raise RuntimeError("no control round has run yet: step() or run() first")
-        # The counters are copied so that folding mid-run leaves the run's own untouched.
+        # The HELLOs sent so far are decided first (the batched medium decides them at the next step;
+        # deciding them now changes nothing), and the counters copied so that folding mid-run leaves
+        # the run's own untouched.
+        r.medium.catch_up()
         return r.metrics_so_far(copy.deepcopy(r.medium.counters))
 
     @property

@@ -22,13 +22,10 @@ class Beacon:
         self.alive_checks: list[float] = []
         self.proc = self.env.process(broadcast_hello(
             self.env, robot, period_s=period_s, jitter_s=jitter_s, rng=np.random.default_rng(seed),
-            make_hello=self.make_hello, transmit=self.transmit, is_alive=self.is_alive))
+            send=self.send, is_alive=self.is_alive))
 
-    def make_hello(self, robot: int, seq: int) -> Hello:
-        return Hello(robot, seq, self.env.now, 0.0, 0.0, 0.0)
-
-    def transmit(self, hello: Hello) -> None:
-        self.sent.append((self.env.now, hello))
+    def send(self, robot: int, seq: int) -> None:
+        self.sent.append((self.env.now, Hello(robot, seq, self.env.now, 0.0, 0.0, 0.0)))
 
     def is_alive(self, robot: int) -> bool:
         assert robot == self.robot

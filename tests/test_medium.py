@@ -13,8 +13,9 @@ from hypothesis.extra.numpy import arrays
 
 from netswarm.radio.delay import ConstantDelay, UniformDelay
 from netswarm.radio.loss import BernoulliLossModel, LossChain
-from netswarm.radio.medium import Medium, candidate_pairs
+from netswarm.radio.medium import Medium
 from netswarm.radio.packets import Hello
+from netswarm.radio.pairs import candidate_pairs
 
 RANGE_M = 100.0
 VMAX = 20.0
@@ -358,7 +359,7 @@ def test_candidate_pairs_of_fewer_than_two_robots_are_empty() -> None:
 
 
 def test_kd_tree_and_all_pairs_searches_give_identical_candidate_pairs() -> None:
-    from netswarm.radio.medium import _BRUTE_FORCE_MAX_N, _candidate_pairs_all
+    from netswarm.radio.pairs import _BRUTE_FORCE_MAX_N, _candidate_pairs_all
 
     rng = np.random.default_rng(7)
     n = 3 * _BRUTE_FORCE_MAX_N  # large enough that candidate_pairs takes the k-d tree

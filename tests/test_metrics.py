@@ -261,7 +261,7 @@ def _fold(start_x: list[float], end_x: list[float], odometer: list[float], arriv
     from netswarm.config import PathConfig
     from netswarm.geometry.paths import build_path
     from netswarm.metrics import fold_run
-    from netswarm.radio.medium import ChannelCounters
+    from netswarm.radio.counters import ChannelCounters
 
     n = len(start_x)
     pos = lambda xs: np.array([[x, 0.0, 0.0] for x in xs])  # noqa: E731

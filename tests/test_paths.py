@@ -211,3 +211,19 @@ def test_progress_near_t_is_found_when_the_distance_travelled_far_exceeds_the_pa
     got = progress_m(path, near_t, hint_m=np.array([4_000.0]))
     assert got[0] == pytest.approx(progress_m(path, near_t)[0])
     assert got[0] > path.length_m - 100.0
+
+
+def test_progress_of_many_points_is_worked_out_in_chunks_with_the_same_answers() -> None:
+    # Thousands of robots on a long path are projected a chunk at a time (bounded memory); each point's
+    # answer must be the one it gets alone.
+    from netswarm.geometry import paths
+
+    path = build_path(PathConfig(kind="sine", length_m=50_000.0))
+    rng = np.random.default_rng(4)
+    pts = np.column_stack([rng.uniform(0, 50_000, 3000), rng.uniform(-800, 800, 3000), np.zeros(3000)])
+    hint = rng.uniform(0, 50_000, 3000)
+    assert pts.shape[0] * (path.n_waypoints - 1) > paths._PROGRESS_CHUNK
+    chunked = progress_m(path, pts, hint_m=hint)
+    one_by_one = np.array([progress_m(path, pts[i:i + 1], hint_m=hint[i:i + 1])[0]
+                           for i in range(0, 3000, 97)])
+    assert np.array_equal(chunked[::97], one_by_one)

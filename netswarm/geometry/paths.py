@@ -79,6 +79,14 @@ def progress_m(path: Path, points: FloatArray, hint_m: FloatArray | None = None)
     is at 0 or at the full length depending on where it came from.
     """
     wp = path.waypoints
+    m, k = points.shape[0], wp.shape[0] - 1
+    if m * k > _PROGRESS_CHUNK:
+        # Thousands of robots on a long path: a few points at a time keeps the (M, K-1, 3) temporaries
+        # small (each point's answer is its own, so chunks change nothing).
+        step = max(1, _PROGRESS_CHUNK // max(k, 1))
+        return np.concatenate([
+            progress_m(path, points[i:i + step], None if hint_m is None else hint_m[i:i + step])
+            for i in range(0, m, step)])
     seg = np.diff(wp, axis=0)                                     # (K-1, 3)
     seg_len = np.sqrt(np.einsum("ij,ij->i", seg, seg))
     start = np.concatenate(([0.0], np.cumsum(seg_len)[:-1]))      # arc length at each segment's start
@@ -100,6 +108,10 @@ def progress_m(path: Path, points: FloatArray, hint_m: FloatArray | None = None)
     best = np.argmin(d2, axis=1)
     along = s[np.arange(points.shape[0]), best]
     return along * (path.length_m / max(float(seg_len.sum()), 1e-12))
+
+
+_PROGRESS_CHUNK = 262_144
+"""Point-segment pairs :func:`progress_m` works on at once (its temporaries stay near 20 MB)."""
 
 
 def resample(points: FloatArray, spacing_m: float) -> FloatArray:

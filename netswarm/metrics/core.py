@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from netswarm.geometry.paths import Path, progress_m
-from netswarm.radio.medium import ChannelCounters
+from netswarm.radio.counters import ChannelCounters
 
 __all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "fold_run", "jain_index",
            "true_arrivals"]

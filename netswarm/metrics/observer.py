@@ -23,7 +23,7 @@ from netswarm.geometry.paths import Path
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.metrics.hierarchy import HopMetricsAccumulator
 from netswarm.metrics.obstacles import ObstacleMetricsAccumulator
-from netswarm.radio.medium import ChannelCounters
+from netswarm.radio.counters import ChannelCounters
 
 __all__ = ["RunMetricsObserver", "StepFacts"]
 

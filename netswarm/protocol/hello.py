@@ -4,8 +4,9 @@ Robots are not synchronised: each starts at a random phase in [0, period) and th
 ``period_s`` plus a uniform jitter in [-jitter_s, +jitter_s] (real radios jitter their beacons precisely
 so that neighbours do not stay in lock-step). The ideal-information channel (``radio.channel = "ideal"``)
 instead gives every robot the same fixed phase, just ahead of each control round, and no jitter.
-The process only schedules work; building the packet and deciding who hears it belong to the robot and
-the medium.
+The process only schedules work: ``send(robot, seq)`` hands the HELLO over at its own time, and building
+the packet and deciding who hears it belong to the robot and the medium (at once, or batched with the
+period's other HELLOs: ``radio.batch``).
 """
 
 from __future__ import annotations
@@ -15,8 +16,6 @@ from typing import Any
 
 import numpy as np
 import simpy
-
-from netswarm.radio.packets import Hello
 
 __all__ = ["broadcast_hello"]
 
@@ -32,12 +31,11 @@ def broadcast_hello(
     period_s: float,
     jitter_s: float,
     rng: np.random.Generator,
-    make_hello: Callable[[int, int], Hello],
-    transmit: Callable[[Hello], None],
+    send: Callable[[int, int], None],
     is_alive: Callable[[int], bool],
     phase_s: float | None = None,
 ) -> Generator[simpy.Event, Any, None]:
-    """Broadcast ``make_hello(robot, seq)`` once a period until the robot fails.
+    """Send HELLO ``seq`` of ``robot`` (``send(robot, seq)``) once a period until the robot fails.
 
     The first HELLO goes out at ``phase_s`` (default: uniform in [0, period), drawn from ``rng``).
     """
@@ -46,7 +44,7 @@ def broadcast_hello(
     block = rng.uniform(-jitter_s, jitter_s, JITTER_BLOCK).tolist() if jitter_s > 0 else [0.0] * JITTER_BLOCK
     seq = 0
     while is_alive(robot):
-        transmit(make_hello(robot, seq))
+        send(robot, seq)
         i = seq % JITTER_BLOCK
         if i == JITTER_BLOCK - 1 and jitter_s > 0:
             nxt = rng.uniform(-jitter_s, jitter_s, JITTER_BLOCK).tolist()

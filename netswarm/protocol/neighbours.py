@@ -108,6 +108,7 @@ class NeighbourTables:
         self._free = _EMPTY_I  # released slots, reused before fresh ones
         self._next = 0
         self._inbox: list[tuple[float, Hello, IntArray]] = []
+        self._blocks: list[tuple[FloatArray, FloatArray, IntArray, IntArray]] = []
         self._active = np.zeros(cap, dtype=bool)
         self._owner = np.full(cap, -1, dtype=np.int64)
         self._nbr = np.full(cap, -1, dtype=np.int64)
@@ -168,9 +169,18 @@ class NeighbourTables:
         """A HELLO has arrived at ``receivers`` (called by the medium's delivery events)."""
         self._inbox.append((t_s, hello, receivers))
 
+    def receive_rows(self, arrival_s: FloatArray, rows: FloatArray, counts: IntArray,
+                     receivers: IntArray) -> None:
+        """HELLOs that have arrived, as columns: HELLO k (``rows[k]``, the :class:`Hello` fields in
+        order) reached the next ``counts[k]`` of ``receivers`` at ``arrival_s[k]`` (the medium's batched
+        path, which decides a control period's HELLOs together; the same table state as
+        :meth:`receive` of each)."""
+        if receivers.shape[0]:
+            self._blocks.append((arrival_s, rows, counts, receivers))
+
     @property
     def pending(self) -> int:
-        return len(self._inbox)
+        return len(self._inbox) + sum(int(b[2].shape[0]) for b in self._blocks)
 
     def flush(self) -> TableChanges:
         """Apply every queued arrival; per (owner, neighbour) the newest sequence number wins.
@@ -179,19 +189,31 @@ class NeighbourTables:
         changed nothing (reordered, duplicate, or superseded by a newer HELLO in the same flush).
         """
         inbox, self._inbox = self._inbox, []
-        if not inbox:
+        blocks, self._blocks = self._blocks, []
+        if inbox:
+            m = len(inbox)
+            # (M, W): one row of Hello columns per queued arrival; fromiter over the flattened tuples
+            # is about twice as fast as np.array on a list of NamedTuples.
+            width = len(Hello._fields)
+            blocks.insert(0, (
+                np.fromiter((item[0] for item in inbox), dtype=np.float64, count=m),
+                np.fromiter(chain.from_iterable(item[1] for item in inbox), dtype=np.float64,
+                            count=m * width).reshape(m, width),
+                np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=m),
+                np.concatenate([item[2] for item in inbox])))
+        if not blocks:
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
-        n = self.n
-        m = len(inbox)
-        counts = np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=m)
-        receivers = np.concatenate([item[2] for item in inbox])
+        if len(blocks) == 1:
+            t_arr, fields, counts, receivers = blocks[0]
+        else:
+            t_arr = np.concatenate([b[0] for b in blocks])
+            fields = np.concatenate([b[1] for b in blocks])
+            counts = np.concatenate([b[2] for b in blocks])
+            receivers = np.concatenate([b[3] for b in blocks])
         if receivers.shape[0] == 0:
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
-        # (M, W): one row of Hello columns per queued arrival; fromiter over the flattened tuples is
-        # about twice as fast as np.array on a list of NamedTuples.
-        width = len(Hello._fields)
-        fields = np.fromiter(chain.from_iterable(item[1] for item in inbox), dtype=np.float64,
-                             count=m * width).reshape(m, width)
+        n = self.n
+        m = int(counts.shape[0])
         item_of = np.repeat(np.arange(m), counts)
         seq_item = fields[:, 1].astype(np.int64)
         if int(seq_item.max()) >= _SEQ_SPAN:
@@ -222,7 +244,6 @@ class NeighbourTables:
         sl = slots[accept]
         rows = pick[accept]
         f = fields[item_of[rows]]
-        t_arr = np.fromiter((item[0] for item in inbox), dtype=np.float64, count=m)
         self._heard[sl] = t_arr[item_of[rows]]
         self._seq[sl] = f[:, 1].astype(np.int64)
         self._sent[sl] = f[:, 2]

@@ -96,6 +96,10 @@ class BernoulliLossModel:
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
         return self._u.take(receivers.shape[0]) >= self.p
 
+    def keep_many(self, senders: IntArray, receivers: IntArray, distance_m: FloatArray,
+                  counts: IntArray) -> BoolArray:
+        return self._u.take(receivers.shape[0]) >= self.p
+
 
 class DistanceLossModel:
     """Reception probability falling toward the range limit: p_loss = loss_at_range * (d/Rc)^exponent."""
@@ -115,6 +119,10 @@ class DistanceLossModel:
         return np.asarray(self.loss_at_range * ratio**self.exponent, dtype=float)
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
+        return self._u.take(receivers.shape[0]) >= self.loss_probability(distance_m)
+
+    def keep_many(self, senders: IntArray, receivers: IntArray, distance_m: FloatArray,
+                  counts: IntArray) -> BoolArray:
         return self._u.take(receivers.shape[0]) >= self.loss_probability(distance_m)
 
 
@@ -141,15 +149,29 @@ class GilbertElliottLossModel:
         return self.cfg.stationary_loss
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
-        cfg = self.cfg
         k = receivers.shape[0]
         u_state = self._u.take(k).tolist()
         u_loss = self._u.take(k).tolist()
-        out = np.empty(k, dtype=bool)
-        base = sender * self._n
+        return self._step_links((sender * self._n + receivers).tolist(), u_state, u_loss)
+
+    def keep_many(self, senders: IntArray, receivers: IntArray, distance_m: FloatArray,
+                  counts: IntArray) -> BoolArray:
+        # keep() takes a broadcast's k state draws, then its k loss draws: the same interleaving here,
+        # one broadcast (run of ``counts``) after another.
+        total = int(receivers.shape[0])
+        u = self._u.take(2 * total)
+        start = np.repeat(np.cumsum(counts) - counts, counts)  # each reception's broadcast's first
+        within = np.arange(total) - start
+        u_state = u[2 * start + within]
+        u_loss = u[2 * start + np.repeat(counts, counts) + within]
+        return self._step_links((senders * self._n + receivers).tolist(), u_state.tolist(), u_loss.tolist())
+
+    def _step_links(self, keys: list[int], u_state: list[float], u_loss: list[float]) -> BoolArray:
+        """Step each link's chain once, in order; True where its packet survives."""
+        cfg = self.cfg
+        out = np.empty(len(keys), dtype=bool)
         states = self._bad
-        for idx, r in enumerate(receivers.tolist()):
-            key = base + r
+        for idx, key in enumerate(keys):
             bad = states.get(key)
             if bad is None:
                 bad = bool(u_state[idx] < self.stationary_bad)
@@ -194,6 +216,16 @@ class LossChain:
 
     def __bool__(self) -> bool:
         return bool(self.models)
+
+    def keep_many(self, senders: IntArray, receivers: IntArray, distance_m: FloatArray,
+                  counts: IntArray) -> BoolArray:
+        """:meth:`keep` for the receptions of many broadcasts at once, in send order: reception k is from
+        ``senders[k]``; ``counts`` says how many receptions each broadcast has (zeros included). Every
+        model must have ``keep_many`` (``Medium.batchable``) drawing what its ``keep`` would."""
+        mask = np.ones(receivers.shape[0], dtype=bool)
+        for model in self.models:
+            mask &= model.keep_many(senders, receivers, distance_m, counts)  # type: ignore[attr-defined]
+        return mask
 
     def keep(self, sender: int, receivers: IntArray, distance_m: FloatArray) -> BoolArray:
         if len(self.models) == 1:

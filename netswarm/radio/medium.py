@@ -2,17 +2,18 @@
 
 The medium is the only part of the radio that sees ground truth. For each HELLO it decides, in order:
 
-1. **range** — only robots within Rc of the sender *at send time* are candidates. Between control steps
-   every robot moves in a straight line (the integrator holds its velocity for one period), so the squared
-   distance of a pair at offset tau into the period is the quadratic ``a + 2 b tau + c tau^2`` of its
-   relative position and velocity. Once per control step the medium rebuilds a k-d tree and lists every
-   pair that could come within range during the period (Rc plus twice the largest possible displacement);
-   a broadcast then only evaluates its sender's short candidate list — no all-pairs scan per packet.
+1. **range** — only robots within Rc of the sender *at send time* are candidates (``radio.pairs``: the
+   pairs that may come within range this control period, with their distance as a function of time);
 2. **receiver state** — a failed robot hears nothing, nor does one inside a jammed region
    (``radio.jamming``, fault injection);
 3. **loss** — the loss chain (``radio.loss``);
-4. **latency** — the delay model (``radio.latency``). Every reception becomes a scheduled SimPy event at
-   its own arrival time; receptions of one broadcast that share an arrival time share one event.
+4. **latency** — the delay model (``radio.latency``). Every reception arrives at its own time.
+
+Two ways to the same receptions. The per-packet path (:meth:`Medium.transmit`) decides each HELLO as it
+is sent and schedules its arrivals as SimPy events; a log (the observer) or jammed regions take it, and
+``exact=True`` range-tests every packet (the reference). The batched path (:meth:`Medium.post`, then
+:meth:`Medium.catch_up`; ``radio.batch``) queues each HELLO as it is sent and decides a control period's
+queue together in numpy, for any loss chain whose models can draw for many HELLOs at once.
 
 Radios never reference each other: the medium hands arrivals to the receivers' inboxes.
 """
@@ -21,149 +22,31 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import simpy
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
+from netswarm.radio.batch import Arrivals, HelloQueue, InFlight, expand_candidates, split_due
+from netswarm.radio.counters import ChannelCounters
 from netswarm.radio.delay import DelayModel
 from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain
 from netswarm.radio.packets import Hello
+from netswarm.radio.pairs import PairIndex, PairSet
 
-__all__ = ["ChannelCounters", "Medium", "PairSet"]
+__all__ = ["LossReason", "Medium", "MediumObserver"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
+PAIR_SKIN_FRACTION = 0.25
+"""The candidate-pair list's skin, as a fraction of the range (``radio.pairs.PairIndex``)."""
+
 DeliverFn = Callable[[float, Hello, IntArray], None]
-
-
-@dataclass
-class ChannelCounters:
-    """Running totals the medium keeps for the network metrics (and to check the log against).
-
-    ``delivered`` counts receptions that arrived within the run; ``late`` those that survived range, loss
-    and jamming but were due after the run's last control step (a latency longer than what was left of
-    the run), which are not delivered. ``latency_sum_s`` and ``latency_max_s`` are over the delivered.
-    """
-
-    sent: int = 0
-    in_range: int = 0
-    delivered: int = 0
-    lost_channel: int = 0
-    lost_receiver_failed: int = 0
-    lost_jammed: int = 0
-    near_out_of_range: int = 0
-    latency_sum_s: float = 0.0
-    latency_max_s: float = 0.0
-    late: int = 0
-
-    @property
-    def delivery_ratio(self) -> float:
-        """Delivered over in range; NaN (undefined) when no reception was in range."""
-        return self.delivered / self.in_range if self.in_range else math.nan
-
-    @property
-    def mean_latency_s(self) -> float:
-        """Mean latency of the delivered receptions; NaN when none was delivered."""
-        return self.latency_sum_s / self.delivered if self.delivered else math.nan
-
-    @property
-    def max_latency_s(self) -> float:
-        """Largest latency of a delivered reception; NaN when none was delivered."""
-        return self.latency_max_s if self.delivered else math.nan
-
-    def settle_late(self, contributions: list[float], count: int) -> None:
-        """Move ``count`` late receptions, whose latencies (each broadcast's ``delay * receivers``) are
-        ``contributions``, from delivered to late. Summed with ``math.fsum``, so the log's replay, which
-        meets them in another order, takes away exactly the same amount."""
-        if count:
-            self.delivered -= count
-            self.late += count
-            self.latency_sum_s -= math.fsum(contributions)
-
-
-@dataclass(frozen=True)
-class PairSet:
-    """Directed candidate pairs for one control period, grouped by sender (CSR layout).
-
-    ``dst[indptr[s]:indptr[s+1]]`` are the robots that may come within range of ``s``; ``a, b, c`` are
-    the coefficients of their squared distance ``a + 2 b tau + c tau^2``.
-    """
-
-    t0_s: float
-    indptr: IntArray
-    src: IntArray
-    dst: IntArray
-    a: FloatArray
-    b: FloatArray
-    c: FloatArray
-
-    def true_pairs(self, range_m: float) -> tuple[IntArray, IntArray, FloatArray]:
-        """Directed pairs within range at ``t0_s`` and their distances."""
-        m = self.a <= range_m * range_m
-        return self.src[m], self.dst[m], np.sqrt(self.a[m])
-
-
-def candidate_pairs(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float) -> PairSet:
-    """All directed pairs within ``radius_m`` at ``t0_s``, with their relative-motion coefficients."""
-    n = pos.shape[0]
-    if n < 2:
-        empty_i = np.zeros(0, dtype=np.int64)
-        empty_f = np.zeros(0)
-        return PairSet(t0_s, np.zeros(n + 1, dtype=np.int64), empty_i, empty_i, empty_f, empty_f, empty_f)
-    if n <= _BRUTE_FORCE_MAX_N:
-        return _candidate_pairs_all(pos, vel, t0_s, radius_m)
-    und = cKDTree(pos).query_pairs(radius_m, output_type="ndarray").astype(np.int64)
-    i, j = und[:, 0], und[:, 1]
-    # a, b, c are symmetric in the pair (both differences flip sign), so compute them once per
-    # unordered pair; np.take is several times faster than fancy indexing for row gathers.
-    dp = np.take(pos, j, axis=0) - np.take(pos, i, axis=0)
-    dv = np.take(vel, j, axis=0) - np.take(vel, i, axis=0)
-    a_u = np.einsum("ij,ij->i", dp, dp)
-    b_u = np.einsum("ij,ij->i", dp, dv)
-    c_u = np.einsum("ij,ij->i", dv, dv)
-    src = np.concatenate((i, j))
-    dst = np.concatenate((j, i))
-    order = np.argsort(src * n + dst)  # deterministic: by sender, then receiver id (keys are unique)
-    src, dst = np.take(src, order), np.take(dst, order)
-    a = np.take(np.concatenate((a_u, a_u)), order)
-    b = np.take(np.concatenate((b_u, b_u)), order)
-    c = np.take(np.concatenate((c_u, c_u)), order)
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    return PairSet(t0_s, indptr, src, dst, a, b, c)
-
-
-_BRUTE_FORCE_MAX_N = 64
-"""Up to this many robots, testing all N(N-1) directed pairs beats building a k-d tree (measured)."""
-
-
-@lru_cache(maxsize=8)
-def _all_directed_pairs(n: int) -> tuple[IntArray, IntArray]:
-    src, dst = np.nonzero(~np.eye(n, dtype=bool))  # row-major: sorted by sender, then receiver
-    return src.astype(np.int64), dst.astype(np.int64)
-
-
-def _candidate_pairs_all(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float) -> PairSet:
-    """:func:`candidate_pairs` by testing every directed pair; same pairs, same coefficients."""
-    n = pos.shape[0]
-    src, dst = _all_directed_pairs(n)
-    dp = np.take(pos, dst, axis=0) - np.take(pos, src, axis=0)
-    a = np.einsum("ij,ij->i", dp, dp)
-    keep = np.flatnonzero(a <= radius_m * radius_m)
-    src, dst, dp, a = np.take(src, keep), np.take(dst, keep), np.take(dp, keep, axis=0), np.take(a, keep)
-    dv = np.take(vel, dst, axis=0) - np.take(vel, src, axis=0)
-    b = np.einsum("ij,ij->i", dp, dv)
-    c = np.einsum("ij,ij->i", dv, dv)
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    return PairSet(t0_s, indptr, src, dst, a, b, c)
+DeliverRowsFn = Callable[[FloatArray, FloatArray, IntArray, IntArray], None]
+HelloRowsFn = Callable[[FloatArray, IntArray, IntArray], FloatArray]
 
 
 class Medium:
@@ -171,7 +54,8 @@ class Medium:
 
     def __init__(self, env: simpy.Environment, *, range_m: float, max_speed_mps: float,
                  period_s: float, loss: LossChain, delay: DelayModel, deliver: DeliverFn,
-                 jam: JammedRegions | None = None, exact: bool = False) -> None:
+                 jam: JammedRegions | None = None, exact: bool = False,
+                 deliver_rows: DeliverRowsFn | None = None) -> None:
         self.env = env
         self.jam = jam if jam else None
         # exact=True range-tests every packet individually (the reference the fast path must equal).
@@ -181,6 +65,10 @@ class Medium:
         # Two robots can close at most 2*Vmax*period within one control period.
         self.margin_m = 2.0 * max_speed_mps * period_s * 1.01 + 1.0
         self.period_s = period_s
+        # The candidate pairs, kept across steps with a skin of a quarter of the range: at 20 m/s and
+        # 0.5 s steps the k-d tree is rebuilt about every four steps (measured cheaper than every step
+        # from N = 1000; pairs equal candidate_pairs' either way).
+        self._index = PairIndex(range_m + self.margin_m, skin_m=PAIR_SKIN_FRACTION * range_m)
         self.loss = loss
         self._has_loss = bool(loss)
         self.delay = delay
@@ -203,14 +91,38 @@ class Medium:
         self._kptr: list[int] = []
         self._kdst, self._ka, self._kb2, self._kc = _EMPTY_I, _EMPTY_F, _EMPTY_F, _EMPTY_F
         self._pos0, self._vel0 = np.zeros((0, 3)), np.zeros((0, 3))
+        # ---- the batched path (radio.batch)
+        self._deliver_rows = deliver_rows
+        # The HELLOs' fields, (M, len(Hello._fields)), from their send times, senders and sequence
+        # numbers: the robots' side builds them (what a HELLO advertises is not the medium's business).
+        self.hello_rows: HelloRowsFn | None = None
+        self._queue = HelloQueue()
+        self._flight = InFlight()
+        self._period = 0  # control periods begun (refreshes): the arrivals' tie rule
+        self._b2 = _EMPTY_F
+        # Set (by the run) once HELLOs come through post(): the per-packet precomputation is then skipped.
+        self.batched = False
+
+    @property
+    def batchable(self) -> bool:
+        """Whether :meth:`post` may be used: no per-packet reference, log, or jamming, a row builder and a
+        receiver for rows, and every loss model able to draw for many HELLOs at once (``keep_many``)."""
+        return (not self.exact and self.jam is None and self.observer is None
+                and self.hello_rows is not None and self._deliver_rows is not None
+                and all(hasattr(m, "keep_many") for m in self.loss.models))
 
     def refresh(self, pos: FloatArray, vel: FloatArray, alive: BoolArray, t0_s: float) -> PairSet:
         """Rebuild the spatial index for the period starting at ``t0_s`` (called by the integrator)."""
-        pairs = candidate_pairs(pos, vel, t0_s, self.range_m + self.margin_m)
+        assert not self._queue, "Medium.catch_up must run before refresh"
+        pairs = self._index.pairs(pos, vel, t0_s)
         self.pairs = pairs
+        self._period += 1
         self._alive = alive.copy()
         self._lists = None  # built on the first exact-path broadcast of the period
-        if self.jam is not None or self.exact:
+        self._b2 = 2.0 * pairs.b
+        if self.batched:
+            pass  # post() and catch_up() need only the pairs and who is alive
+        elif self.jam is not None or self.exact:
             # Jamming depends on where each receiver is at send time: always take the exact path.
             self._pos0, self._vel0 = pos.copy(), vel.copy()
             self._simple = [False] * alive.shape[0]
@@ -220,6 +132,7 @@ class Medium:
 
     def mark_failed(self, robot: int) -> None:
         """``robot`` failed mid-period: from now on it hears nothing (senders re-test their receivers)."""
+        self.catch_up()  # HELLOs sent before the failure were heard by it
         self._alive[robot] = False
         if self._lists is not None:
             self._lists[5][robot] = False
@@ -260,6 +173,7 @@ class Medium:
 
     def transmit(self, hello: Hello) -> None:
         """Broadcast ``hello`` now: decide its receivers and schedule their arrivals."""
+        assert not self.batched, "a batched medium takes HELLOs through post()"
         pairs = self.pairs
         assert pairs is not None, "Medium.refresh must run before transmit"
         ctr = self.counters
@@ -404,12 +318,132 @@ class Medium:
             ctr.latency_max_s = delay_s
         self._deliver(now, hello, receivers)
 
+    # ------------------------------------------------------------------------------- batched path
+    def post(self, sender: int, seq: int) -> None:
+        """HELLO ``seq`` of ``sender`` goes out now; it is decided at the next :meth:`catch_up`."""
+        assert self.batched, "post() needs Medium.batched (set when Medium.batchable)"
+        q = self._queue
+        q.t_s.append(self.env.now)
+        q.sender.append(sender)
+        q.seq.append(seq)
+
+    def catch_up(self) -> None:
+        """Decide every HELLO posted since the last call, and hand over the receptions due by now.
+
+        Called at each control step before the world moves on, before a failure, and before the
+        counters are read mid-run; calling it more often changes nothing.
+        """
+        now = self.env.now
+        if self._flight:
+            for block in self._flight.pop_due(now, self._period):
+                self._hand_over(block)
+        if self._queue:
+            block = self._decide_queue()
+            due, later = split_due(block, now, self._period)
+            if due is not None:
+                self._hand_over(due)
+            if later is not None:
+                self._flight.add(later)
+
+    def _decide_queue(self) -> Arrivals:
+        """Range, receiver state, loss and latency for every queued HELLO, in the order sent: the same
+        tests, the same draws and the same counter updates as :meth:`transmit` of each in turn."""
+        pairs = self.pairs
+        assert pairs is not None, "Medium.refresh must run before transmit"
+        assert self.hello_rows is not None
+        t, senders, seqs = self._queue.take()
+        m = senders.shape[0]
+        ctr = self.counters
+        ctr.sent += m
+        rows = self.hello_rows(t, senders, seqs)
+        hello_of, pair = expand_candidates(pairs.indptr, senders)
+        tau = np.take(t - pairs.t0_s, hello_of)
+        d2 = np.take(pairs.a, pair) + tau * (np.take(self._b2, pair) + tau * np.take(pairs.c, pair))
+        dst = np.take(pairs.dst, pair)
+        in_range = d2 <= self._range2
+        hear = in_range & np.take(self._alive, dst)
+        n_in, n_hear = int(np.count_nonzero(in_range)), int(np.count_nonzero(hear))
+        ctr.near_out_of_range += int(d2.shape[0]) - n_in
+        ctr.in_range += n_in
+        ctr.lost_receiver_failed += n_in - n_hear
+        hello_of, dst = hello_of[hear], dst[hear]
+        if self._has_loss and dst.shape[0]:
+            distance = np.sqrt(np.maximum(d2[hear], 0.0)) if self.loss.uses_distance else _EMPTY_F
+            keep = self.loss.keep_many(np.take(senders, hello_of), dst, distance,
+                                       np.bincount(hello_of, minlength=m))
+            n_keep = int(np.count_nonzero(keep))
+            ctr.lost_channel += int(dst.shape[0]) - n_keep
+            if n_keep < dst.shape[0]:
+                hello_of, dst = hello_of[keep], dst[keep]
+        counts = np.bincount(hello_of, minlength=m)
+        heard = np.flatnonzero(counts)
+        if self._const_delay_s is not None:
+            d = self._const_delay_s
+            n = counts[heard]
+            ctr.delivered += int(dst.shape[0])
+            acc = ctr.latency_sum_s
+            for x in (d * n).tolist():  # in send order, as each broadcast adds its own
+                acc += x
+            ctr.latency_sum_s = acc
+            return Arrivals(t[heard] + d, np.full(heard.shape[0], d), rows[heard], n, dst, self._period)
+        return self._draw_delays(t, rows, heard, counts[heard], dst)
+
+    def _draw_delays(self, t: FloatArray, rows: FloatArray, heard: IntArray, n: IntArray,
+                     dst: IntArray) -> Arrivals:
+        """A random latency model's draws, one call per broadcast as :meth:`transmit` makes them: a
+        broadcast whose model returns one delay arrives whole; otherwise each reception on its own."""
+        ctr = self.counters
+        arr: list[FloatArray] = []
+        dly: list[FloatArray] = []
+        rix: list[IntArray] = []
+        cnt: list[IntArray] = []
+        for h, k in zip(heard.tolist(), n.tolist(), strict=True):
+            delays = self.delay.delays(k)
+            ctr.delivered += k
+            if isinstance(delays, float):
+                ctr.latency_sum_s += delays * k
+                arr.append(np.array([t[h] + delays]))
+                dly.append(np.array([delays]))
+                rix.append(np.array([h]))
+                cnt.append(np.array([k]))
+            else:
+                ctr.latency_sum_s += float(delays.sum())
+                arr.append(t[h] + delays)
+                dly.append(np.asarray(delays, dtype=np.float64))
+                rix.append(np.full(k, h))
+                cnt.append(np.ones(k, dtype=np.int64))
+        if not arr:
+            return Arrivals(_EMPTY_F, _EMPTY_F, rows[:0], _EMPTY_I, dst, self._period)
+        return Arrivals(np.concatenate(arr), np.concatenate(dly), rows[np.concatenate(rix)],
+                        np.concatenate(cnt), dst, self._period)
+
+    def _hand_over(self, block: Arrivals) -> None:
+        """Receptions due: into the receivers' inboxes (the run's end decides what still counts)."""
+        if block.size == 0:
+            return
+        late = block.arrival_s > self.end_s
+        if late.any():
+            self._late.extend((block.delay_s[late] * block.counts[late]).tolist())
+            self._late_n += int(block.counts[late].sum())
+            block = block.select(~late)
+            if block.size == 0:
+                return
+        top = float(block.delay_s.max())
+        if top > self.counters.latency_max_s:
+            self.counters.latency_max_s = top
+        assert self._deliver_rows is not None
+        self._deliver_rows(block.arrival_s, block.rows, block.counts, block.receivers)
+
     def close(self, end_s: float) -> None:
         """The run ended at its control step at ``end_s``: receptions due later are not delivered."""
         self.end_s = end_s
 
     def settle(self) -> ChannelCounters:
         """After the event queue has run dry: take the late receptions out of the delivered counts."""
+        self.catch_up()
+        for block in self._flight.blocks:  # still in flight after the last step: due by the end, or late
+            self._hand_over(block)
+        self._flight.blocks = []
         self.counters.settle_late(self._late, self._late_n)
         self._late, self._late_n = [], 0
         return self.counters

@@ -12,7 +12,10 @@ from __future__ import annotations
 from enum import IntEnum
 from typing import NamedTuple
 
-__all__ = ["NO_HOP", "Hello", "Role"]
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["HELLO_WIDTH", "NO_HOP", "Hello", "Role", "hello_rows"]
 
 NO_HOP = -1
 """Hop index of a robot that knows no route to a leader (or runs leaderless)."""
@@ -57,3 +60,28 @@ class Hello(NamedTuple):
     # The control step whose state the fields above (beyond position) advertise: plug-in HELLO fields
     # (protocol.hello_fields) are the values the sender computed at that step.
     advert_step: int = -1
+
+
+HELLO_WIDTH = len(Hello._fields)
+
+
+def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArray[np.int64], *,
+               t0_s: float, believed_m: NDArray[np.float64], velocity_mps: NDArray[np.float64],
+               advertised: NDArray[np.float64], advert_step: int) -> NDArray[np.float64]:
+    """Many HELLOs as rows of their fields in :class:`Hello`'s order (the batched medium's form).
+
+    HELLO k is sent by ``senders[k]`` at ``t_s[k]`` within the control period that began at ``t0_s``:
+    its position is the sender's believed position then (``believed_m`` at ``t0_s`` moved on by its
+    held velocity, the same arithmetic as ``WorldState.believed_position_at``); ``advertised`` (N, 13)
+    holds, per robot, the fields from ``role`` to ``stretch_m`` as this period's HELLOs carry them.
+    """
+    m = senders.shape[0]
+    rows = np.empty((m, HELLO_WIDTH))
+    rows[:, 0] = senders
+    rows[:, 1] = seqs
+    rows[:, 2] = t_s
+    rows[:, 3:6] = np.take(believed_m, senders, axis=0) + \
+        np.take(velocity_mps, senders, axis=0) * (t_s - t0_s)[:, None]
+    rows[:, 6:HELLO_WIDTH - 1] = np.take(advertised, senders, axis=0)
+    rows[:, HELLO_WIDTH - 1] = advert_step
+    return rows

@@ -34,8 +34,9 @@ from netswarm.config import ConstantLatency, Scenario, StartRule, Strategy, pars
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
 from netswarm.metrics.observer import RunMetricsObserver, StepFacts
-from netswarm.radio.medium import ChannelCounters, candidate_pairs
+from netswarm.radio.counters import ChannelCounters
 from netswarm.radio.packets import Role
+from netswarm.radio.pairs import candidate_pairs
 from netswarm.record.errors import LogError
 from netswarm.record.pbwire import I64, LEN, VARINT, decode_fields, read_rows
 from netswarm.record.schemas import (
