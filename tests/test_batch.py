@@ -19,7 +19,7 @@ from netswarm.radio.loss import (
     LossChain,
     WindowedLossModel,
 )
-from netswarm.radio.medium import Medium
+from netswarm.radio.medium import Medium, MediumObserver
 from netswarm.radio.packets import HELLO_WIDTH, Hello
 
 RANGE_M = 100.0
@@ -77,9 +77,40 @@ def _delay(kind: str):
             "exponential": lambda: ExponentialDelay(0.01, 0.4, np.random.default_rng(7))}[kind]()
 
 
+class Seen(MediumObserver):
+    """Every transmission and loss as the per-packet hooks report them, in order; a batched medium's
+    ``on_batch`` is unrolled into the same sequence (per HELLO: its losses by reason, then its
+    transmission)."""
+
+    batched = True
+
+    def __init__(self) -> None:
+        self.events: list[tuple] = []
+
+    def on_transmit(self, t_s, hello, receivers, distance_m, latency_s) -> None:
+        self.events.append(("tx", t_s, hello.sender, hello.seq, receivers.tolist(), distance_m.tolist(),
+                            np.asarray(latency_s).tolist()))
+
+    def on_loss(self, t_s, hello, receivers, reason) -> None:
+        self.events.append(("loss", t_s, hello.sender, hello.seq, receivers.tolist(), reason))
+
+    def on_batch(self, t_s, rows, counts, receivers, distance_m, latency_s, losses) -> None:
+        starts = np.concatenate(([0], np.cumsum(losses.runs)))
+        runs_of = losses.hello[starts[:-1]] if losses.runs.shape[0] else np.zeros(0, dtype=np.int64)
+        at = np.concatenate(([0], np.cumsum(counts)))
+        for k in range(t_s.shape[0]):
+            sender, seq = int(rows[k, 0]), int(rows[k, 1])
+            for j in np.flatnonzero(runs_of == k).tolist():
+                self.events.append(("loss", float(t_s[k]), sender, seq,
+                                    losses.receivers[starts[j]:starts[j + 1]].tolist(), losses.reason[j]))
+            sl = slice(at[k], at[k + 1])
+            self.events.append(("tx", float(t_s[k]), sender, seq, receivers[sl].tolist(),
+                                distance_m[sl].tolist(), latency_s[sl].tolist()))
+
+
 def _simulate(batched: bool, pos0: np.ndarray, vels: list[np.ndarray],
               senders: list[tuple[int, float, float, bool]], loss_kind: str, delay_kind: str,
-              fail: tuple[int, float] | None) -> tuple:
+              fail: tuple[int, float] | None, observed: bool = False) -> tuple:
     """Drive one medium through len(vels) control periods; every reception as (arrival time, sender,
     seq, receiver, how many steps had begun when it was handed over) and the final counters."""
     env = simpy.Environment()
@@ -100,6 +131,8 @@ def _simulate(batched: bool, pos0: np.ndarray, vels: list[np.ndarray],
     defaults = list(Hello(0, 0, 0.0, 0.0, 0.0, 0.0)[6:])  # what the reference's HELLOs carry
     medium.hello_rows = lambda t, s, q: np.column_stack(
         [s, q, t, np.zeros((s.shape[0], 3)), np.array([defaults] * s.shape[0])])
+    seen = Seen() if observed else None
+    medium.observer = seen
     medium.batched = batched and medium.batchable
     assert medium.batched == batched
     n = pos0.shape[0]
@@ -115,6 +148,7 @@ def _simulate(batched: bool, pos0: np.ndarray, vels: list[np.ndarray],
             pos = pos + vel * PERIOD_S
             if k < len(vels) - 1:
                 yield env.timeout(PERIOD_S)
+        medium.close(env.now)  # the run's last step, as SwarmRun closes it
 
     def beacon(robot: int, phase: float, period: float):
         yield env.timeout(phase)
@@ -143,12 +177,10 @@ def _simulate(batched: bool, pos0: np.ndarray, vels: list[np.ndarray],
             env.process(beacon(robot, phase, period))
     if fail is not None:
         env.process(failure(*fail))
-    env.run(until=end_s + 1e-9)
-    medium.close(end_s)
     env.run()
     counters = dataclasses.asdict(medium.settle())
     # The batched path hands over at its next catch-up; what matters is what each step saw.
-    return sorted(got), counters
+    return sorted(got), counters, seen.events if seen is not None else None
 
 
 @st.composite
@@ -175,6 +207,19 @@ def test_property_batched_medium_equals_the_per_packet_reference(scenario, loss_
     pos, vels, senders, fail = scenario
     reference = _simulate(False, pos, vels, senders, loss_kind, delay_kind, fail)
     batched = _simulate(True, pos, vels, senders, loss_kind, delay_kind, fail)
+    assert batched == reference
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_scenario(), st.sampled_from(["none", "bernoulli", "distance", "gilbert_elliott"]),
+       st.sampled_from(["zero", "half", "uniform"]))
+def test_property_batched_medium_reports_to_a_log_what_the_per_packet_path_reports(
+        scenario, loss_kind, delay_kind) -> None:
+    """With an observer (the MCAP log), the batched medium reports every transmission and every loss,
+    with its reason, distance and latency, in the order the per-packet reference reports them."""
+    pos, vels, senders, fail = scenario
+    reference = _simulate(False, pos, vels, senders, loss_kind, delay_kind, fail, observed=True)
+    batched = _simulate(True, pos, vels, senders, loss_kind, delay_kind, fail, observed=True)
     assert batched == reference
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import simpy
@@ -35,7 +36,7 @@ from netswarm.radio.loss import LossChain
 from netswarm.radio.packets import Hello
 from netswarm.radio.pairs import PairIndex, PairSet
 
-__all__ = ["LossReason", "Medium", "MediumObserver"]
+__all__ = ["BatchLosses", "LossReason", "Medium", "MediumObserver"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -107,7 +108,8 @@ class Medium:
     def batchable(self) -> bool:
         """Whether :meth:`post` may be used: no per-packet reference, log, or jamming, a row builder and a
         receiver for rows, and every loss model able to draw for many HELLOs at once (``keep_many``)."""
-        return (not self.exact and self.jam is None and self.observer is None
+        return (not self.exact and self.jam is None
+                and (self.observer is None or self.observer.batched)
                 and self.hello_rows is not None and self._deliver_rows is not None
                 and all(hasattr(m, "keep_many") for m in self.loss.models))
 
@@ -366,14 +368,24 @@ class Medium:
         ctr.near_out_of_range += int(d2.shape[0]) - n_in
         ctr.in_range += n_in
         ctr.lost_receiver_failed += n_in - n_hear
+        obs = self.observer
+        lost: list[tuple[IntArray, IntArray, int]] = []  # (HELLO, receiver, reason rank), for the log
+        if obs is not None:
+            lost.append((hello_of[~in_range], dst[~in_range], 0))
+            failed = in_range & ~hear
+            lost.append((hello_of[failed], dst[failed], 1))
+        distance = np.sqrt(np.maximum(d2[hear], 0.0)) \
+            if obs is not None or (self._has_loss and self.loss.uses_distance) else _EMPTY_F
         hello_of, dst = hello_of[hear], dst[hear]
         if self._has_loss and dst.shape[0]:
-            distance = np.sqrt(np.maximum(d2[hear], 0.0)) if self.loss.uses_distance else _EMPTY_F
             keep = self.loss.keep_many(np.take(senders, hello_of), dst, distance,
                                        np.bincount(hello_of, minlength=m))
             n_keep = int(np.count_nonzero(keep))
             ctr.lost_channel += int(dst.shape[0]) - n_keep
             if n_keep < dst.shape[0]:
+                if obs is not None:
+                    lost.append((hello_of[~keep], dst[~keep], 2))
+                    distance = distance[keep]
                 hello_of, dst = hello_of[keep], dst[keep]
         counts = np.bincount(hello_of, minlength=m)
         heard = np.flatnonzero(counts)
@@ -385,8 +397,14 @@ class Medium:
             for x in (d * n).tolist():  # in send order, as each broadcast adds its own
                 acc += x
             ctr.latency_sum_s = acc
-            return Arrivals(t[heard] + d, np.full(heard.shape[0], d), rows[heard], n, dst, self._period)
-        return self._draw_delays(t, rows, heard, counts[heard], dst)
+            block = Arrivals(t[heard] + d, np.full(heard.shape[0], d), rows[heard], n, dst, self._period)
+            latency = np.full(dst.shape[0], d)
+        else:
+            block = self._draw_delays(t, rows, heard, counts[heard], dst)
+            latency = np.repeat(block.delay_s, block.counts)
+        if obs is not None:
+            obs.on_batch(t, rows, counts, dst, distance, latency, _batch_losses(lost))
+        return block
 
     def _draw_delays(self, t: FloatArray, rows: FloatArray, heard: IntArray, n: IntArray,
                      dst: IntArray) -> Arrivals:
@@ -449,6 +467,17 @@ class Medium:
         return self.counters
 
 
+@dataclass(frozen=True)
+class BatchLosses:
+    """Receptions destroyed, one row each, ordered as the per-packet path reports them: by HELLO, then
+    by reason (out of range, receiver failed, channel), then by receiver."""
+
+    hello: IntArray  # index of the HELLO in its batch
+    receivers: IntArray
+    reason: list[str]  # one LossReason per run of rows (see ``runs``)
+    runs: IntArray  # rows in each run of one HELLO and one reason
+
+
 class LossReason:
     OUT_OF_RANGE = "out_of_range"
     RECEIVER_FAILED = "receiver_failed"
@@ -456,8 +485,42 @@ class LossReason:
     JAMMED = "jammed"
 
 
+_RANKED_REASONS = (LossReason.OUT_OF_RANGE, LossReason.RECEIVER_FAILED, LossReason.CHANNEL)
+
+
+def _batch_losses(lost: list[tuple[IntArray, IntArray, int]]) -> BatchLosses:
+    """The destroyed receptions of a batch in the per-packet path's order (HELLO, reason, receiver)."""
+    if not lost:
+        return BatchLosses(_EMPTY_I, _EMPTY_I, [], _EMPTY_I)
+    hello = np.concatenate([h for h, _, _ in lost])
+    receivers = np.concatenate([r for _, r, _ in lost])
+    rank = np.concatenate([np.full(h.shape[0], k, dtype=np.int64) for h, _, k in lost])
+    # Each part is already by HELLO then receiver; a stable sort on (HELLO, reason) keeps that.
+    order = np.lexsort((rank, hello))
+    hello, receivers, rank = hello[order], receivers[order], rank[order]
+    if hello.shape[0] == 0:
+        return BatchLosses(_EMPTY_I, _EMPTY_I, [], _EMPTY_I)
+    change = np.flatnonzero((hello[1:] != hello[:-1]) | (rank[1:] != rank[:-1])) + 1
+    starts = np.concatenate(([0], change))
+    runs = np.diff(np.concatenate((starts, [hello.shape[0]])))
+    return BatchLosses(hello, receivers, [_RANKED_REASONS[k] for k in rank[starts].tolist()], runs)
+
+
 class MediumObserver:
-    """Hooks the recorder uses to see every transmission and loss; the default does nothing."""
+    """Hooks the recorder uses to see every transmission and loss; the default does nothing.
+
+    An observer that sets ``batched = True`` also takes a batched medium's decisions with
+    :meth:`on_batch` (and lets the run take that path); the per-packet hooks are then not called.
+    """
+
+    batched = False
+
+    def on_batch(self, t_s: FloatArray, rows: FloatArray, counts: IntArray, receivers: IntArray,
+                 distance_m: FloatArray, latency_s: FloatArray, losses: BatchLosses) -> None:
+        """HELLOs decided together, in send order: HELLO k (fields ``rows[k]``, sent at ``t_s[k]``)
+        reached the next ``counts[k]`` of ``receivers`` (with their distances and latencies); ``losses``
+        are the receptions destroyed, in the order :meth:`on_loss` would have seen them."""
+        raise NotImplementedError
 
     def on_transmit(self, t_s: float, hello: Hello, receivers: IntArray, distance_m: FloatArray,
                     latency_s: FloatArray) -> None:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import Scenario
-from netswarm.radio.medium import LossReason, MediumObserver
+from netswarm.radio.medium import BatchLosses, LossReason, MediumObserver
 from netswarm.radio.packets import Hello
 from netswarm.record.pbwire import enc_double, enc_packed
 from netswarm.record.schemas import LOSS_REASONS, PACKET_COLUMNS, PACKET_T
@@ -133,7 +133,10 @@ class GuardedFile:
 
 
 class PacketLog(MediumObserver):
-    """The medium's hooks: buffer one step's HELLOs, deliveries and losses (a few list appends each)."""
+    """The medium's hooks: buffer one step's HELLOs, deliveries and losses (a few list appends each, or
+    a batched medium's arrays as they come)."""
+
+    batched = True
 
     def __init__(self) -> None:
         self.delivered_total = 0
@@ -149,6 +152,9 @@ class PacketLog(MediumObserver):
         self.lat: list[FloatArray] = []
         self.loss_meta: list[tuple[float, int, int, int, int]] = []
         self.loss_recv: list[IntArray] = []
+        self.row_t: list[FloatArray] = []  # a batched medium's HELLOs: send times, rows, receptions
+        self.rows: list[FloatArray] = []
+        self.row_counts: list[IntArray] = []
 
     def on_transmit(self, t_s: float, hello: Hello, receivers: IntArray, distance_m: FloatArray,
                     latency_s: FloatArray) -> None:
@@ -162,6 +168,29 @@ class PacketLog(MediumObserver):
             self.dist.append(distance_m)
             self.lat.append(latency_s)
 
+    def on_batch(self, t_s: FloatArray, rows: FloatArray, counts: IntArray, receivers: IntArray,
+                 distance_m: FloatArray, latency_s: FloatArray, losses: BatchLosses) -> None:
+        if not t_s.shape[0]:
+            return
+        self.row_t.append(t_s)
+        self.rows.append(rows)
+        self.row_counts.append(counts)
+        n = int(receivers.shape[0])
+        self.delivered_total += n
+        if n:
+            self.recv.append(receivers)
+            self.dist.append(distance_m)
+            self.lat.append(latency_s)
+        if losses.runs.shape[0]:
+            first = np.concatenate(([0], np.cumsum(losses.runs)[:-1]))
+            h = losses.hello[first]
+            codes = [_LOSS_CODE[r] for r in losses.reason]
+            self.loss_meta.extend(zip(t_s[h].tolist(), rows[h, _H["sender"]].astype(np.int64).tolist(),
+                                      rows[h, _H["seq"]].astype(np.int64).tolist(), codes,
+                                      losses.runs.tolist(), strict=True))
+            self.lost_in_range_total += int(losses.runs[np.array(codes) != 0].sum())
+            self.loss_recv.append(losses.receivers)
+
     def on_loss(self, t_s: float, hello: Hello, receivers: IntArray, reason: str) -> None:
         code = _LOSS_CODE[reason]
         self.loss_meta.append((t_s, hello.sender, hello.seq, code, receivers.shape[0]))
@@ -172,11 +201,18 @@ class PacketLog(MediumObserver):
     def encode(self, t_s: float) -> bytes:
         m = len(self.hellos)
         cols: dict[str, NDArray[Any]] = {}
-        if m:
+        assert not (m and self.rows), "one medium path per run"
+        if self.rows:
+            h = np.concatenate(self.rows)
+            m = h.shape[0]
+            t = np.concatenate(self.row_t)
+            counts = np.concatenate(self.row_counts).astype(np.int64)
+        elif m:
             h = np.fromiter(chain.from_iterable(self.hellos), dtype=np.float64,
                             count=m * _HELLO_WIDTH).reshape(m, _HELLO_WIDTH)
             t = np.array(self.hello_t)
             counts = np.array(self.delivered, dtype=np.int64)
+        if m:
             cols.update(hello_t_s=t, hello_sender=h[:, _H["sender"]], hello_seq=h[:, _H["seq"]],
                         hello_sent_at_s=h[:, _H["sent_at_s"]], hello_x_m=h[:, _H["x_m"]],
                         hello_y_m=h[:, _H["y_m"]], hello_z_m=h[:, _H["z_m"]],
