@@ -28,7 +28,7 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm.config import Channel, Scenario, ScenarioError, StartRule, Strategy
+from netswarm.config import Channel, ProtocolPhy, Scenario, ScenarioError, StartRule, Strategy
 from netswarm.control.contract import Controller, ControllerContext
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.obstacle_motion import ObstacleMotion
@@ -98,11 +98,21 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
         loss = LossChain([*loss.models, WindowedLossModel(
             [(b.start_s, b.end_s, b.p) for b in faults.loss_bursts], travel_clock_s,
             streams.generator("faults.loss_bursts"))])
-    return Medium(
+    phy = sc.radio.phy
+    airtime = phy.airtime_s if isinstance(phy, ProtocolPhy) else 0.0
+    medium = Medium(
         env, range_m=rc, max_speed_mps=sc.motion.v_max_mps, period_s=sc.motion.control_period_s, loss=loss,
         delay=build_delay_model(sc.radio.latency, streams.generator("radio.latency")),
         deliver=tables.receive, deliver_rows=tables.receive_rows,
-        jam=JammedRegions(faults.jammed, dims=sc.swarm.dimensions, clock=travel_clock_s))
+        jam=JammedRegions(faults.jammed, dims=sc.swarm.dimensions, clock=travel_clock_s),
+        airtime_s=airtime, capture_db=phy.capture_db if isinstance(phy, ProtocolPhy) else None,
+        path_loss_exponent=phy.path_loss_exponent if isinstance(phy, ProtocolPhy) else 3.0)
+    if airtime > 0.0 and not all(hasattr(m, "keep_many") for m in loss.models):
+        # Collisions are decided a period at a time; a model that draws per packet cannot take part.
+        kinds = [getattr(m, "name", type(m).__name__) for m in loss.models if not hasattr(m, "keep_many")]
+        raise ScenarioError(f"radio.phy.kind: 'protocol' needs loss models that decide many HELLOs at once "
+                            f"(keep_many); {', '.join(kinds)} cannot")
+    return medium
 
 
 @dataclass

@@ -35,7 +35,7 @@ from netswarm.build import (
     hello_timing,
     neighbour_tables,
 )
-from netswarm.config import NeighbourEstimate, Scenario
+from netswarm.config import NeighbourEstimate, Scenario, ScenarioError
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.contract import Controller
 from netswarm.control.follower import RoleController
@@ -136,6 +136,10 @@ class SwarmRun:
         self.medium.hello_rows = self.hello_rows
         self._advert_rows, self._advert_rows_step = np.zeros((0, 13)), -1
         self.medium.batched = self.medium.batchable
+        if scenario.radio.phy.kind != "range" and not self.medium.batched:
+            # Airtime and collisions live on the batched path only: never let them be dropped silently.
+            raise ScenarioError(f"radio.phy.kind: '{scenario.radio.phy.kind}' needs the batched medium, "
+                                "which this run's recorder or loss models cannot use")
         send = self.medium.post if self.medium.batched else self.transmit_hello
         for i in range(n):
             self.env.process(broadcast_hello(

@@ -64,7 +64,10 @@ from netswarm.config.radio import (
     LatencyConfig,
     LossConfig,
     NoLoss,
+    PhyConfig,
+    ProtocolPhy,
     RadioConfig,
+    RangePhy,
     UniformLatency,
 )
 from netswarm.config.run import (
@@ -110,8 +113,11 @@ __all__ = [
     "PathConfig",
     "PathKind",
     "Period",
+    "PhyConfig",
     "Profile",
+    "ProtocolPhy",
     "RadioConfig",
+    "RangePhy",
     "RunConfig",
     "Scenario",
     "ScenarioError",

@@ -8,7 +8,7 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, SerializeAsAny, model_validator
+from pydantic import BeforeValidator, Field, SerializeAsAny, model_validator
 
 from netswarm.config.base import Period
 from netswarm.plugins import HELLO_FIELDS, LATENCY_MODELS, LOSS_MODELS
@@ -115,6 +115,39 @@ class ExponentialLatency(PluginConfig):
 LatencyConfig = Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_latency_model)]
 
 
+class RangePhy(_Frozen):
+    """The paper's radio: a disc of radius ``range_m``, no airtime; a HELLO in range is heard unless the
+    loss chain loses it, however many others are on the air."""
+
+    kind: Literal["range"] = "range"
+
+
+class ProtocolPhy(_Frozen):
+    """Airtime, collisions and half-duplex (the protocol model of wireless interference, Gupta-Kumar).
+
+    A HELLO of ``hello_bytes`` at ``bit_rate_bps`` occupies the channel for its airtime (100 B at 1 Mb/s:
+    0.8 ms) and reaches a receiver at the end of it, plus the latency model's delay. A reception fails if
+    another transmission audible at the receiver (its sender within ``range_m`` of it) overlaps it in
+    time (``collision``), or if the receiver is itself transmitting then (``half_duplex``). With
+    ``capture_db`` set, a reception survives every overlapping transmission it is that many dB stronger
+    than, the received powers following log-distance path loss with ``path_loss_exponent``.
+    """
+
+    kind: Literal["protocol"] = "protocol"
+    hello_bytes: Annotated[int, Field(gt=0, strict=True)] = 100
+    bit_rate_bps: PositiveFloat = 1e6
+    capture_db: NonNegativeFloat | None = None
+    path_loss_exponent: PositiveFloat = 3.0
+
+    @property
+    def airtime_s(self) -> float:
+        """How long one HELLO occupies the channel."""
+        return 8.0 * self.hello_bytes / self.bit_rate_bps
+
+
+PhyConfig = Annotated[RangePhy | ProtocolPhy, Field(discriminator="kind")]
+
+
 class Channel(StrEnum):
     """What a robot's neighbour table is filled from (docs/paper-notes.md, "Ideal information").
 
@@ -141,6 +174,7 @@ class RadioConfig(_Frozen):
     loss: tuple[LossConfig, ...] = ()
     latency: LatencyConfig = ConstantLatency()
     hello_fields: tuple[HelloFieldConfig, ...] = ()
+    phy: PhyConfig = RangePhy()
 
     @model_validator(mode="after")
     def _jitter_below_period(self) -> RadioConfig:
@@ -151,6 +185,9 @@ class RadioConfig(_Frozen):
                 raise ValueError("loss: must be empty when channel = 'ideal' (it loses nothing)")
             if self.latency != ConstantLatency():
                 raise ValueError("latency: must be zero when channel = 'ideal'")
+            if self.phy.kind != "range":
+                raise ValueError("phy.kind: must be 'range' when channel = 'ideal' (its HELLOs all go out "
+                                 "at the same instant)")
         kinds = [f.kind for f in self.hello_fields]
         if len(set(kinds)) < len(kinds):
             raise ValueError("hello_fields: each field kind at most once")

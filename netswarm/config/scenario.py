@@ -118,6 +118,11 @@ class Scenario(_Frozen):
             raise ValueError(
                 f"motion.desired_distance_m: must not exceed radio.range_m ({self.radio.range_m})"
             )
+        if self.radio.phy.kind != "range" and (self.faults.jammed or self.faults.loss_bursts):
+            # Both are decided packet by packet, at send time; airtime and collisions a period at a time.
+            which = "faults.jammed" if self.faults.jammed else "faults.loss_bursts"
+            raise ValueError(f"{which}: not available with radio.phy.kind = '{self.radio.phy.kind}' "
+                             "(use radio.loss for loss, or the paper's 'range' radio)")
         if self.motion.control_period_s > self.run.max_time_s:
             raise ValueError(
                 f"motion.control_period_s: must not exceed run.max_time_s ({self.run.max_time_s})")

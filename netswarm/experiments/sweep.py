@@ -97,6 +97,8 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("motion.controller", {"kind": "paper"}, ()),
     ("run.metrics", [], ()),
     ("radio.hello_fields", [], ()),
+    # The physical layer (issue #17), added after every store so far: the paper's disc.
+    ("radio.phy", {"kind": "range"}, ()),
 )
 
 

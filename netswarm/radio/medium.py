@@ -35,6 +35,7 @@ from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain
 from netswarm.radio.packets import Hello
 from netswarm.radio.pairs import PairIndex, PairSet
+from netswarm.radio.phy import Transmissions, interference_losses, overlapping
 
 __all__ = ["BatchLosses", "LossReason", "Medium", "MediumObserver"]
 
@@ -56,7 +57,8 @@ class Medium:
     def __init__(self, env: simpy.Environment, *, range_m: float, max_speed_mps: float,
                  period_s: float, loss: LossChain, delay: DelayModel, deliver: DeliverFn,
                  jam: JammedRegions | None = None, exact: bool = False,
-                 deliver_rows: DeliverRowsFn | None = None) -> None:
+                 deliver_rows: DeliverRowsFn | None = None, airtime_s: float = 0.0,
+                 capture_db: float | None = None, path_loss_exponent: float = 3.0) -> None:
         self.env = env
         self.jam = jam if jam else None
         # exact=True range-tests every packet individually (the reference the fast path must equal).
@@ -101,6 +103,14 @@ class Medium:
         self._flight = InFlight()
         self._period = 0  # control periods begun (refreshes): the arrivals' tie rule
         self._b2 = _EMPTY_F
+        # ---- airtime, collisions and half-duplex (radio.phy; 0 s: the paper's disc)
+        self._airtime_s = airtime_s
+        self._capture_db = capture_db
+        self._path_loss_exponent = path_loss_exponent
+        self._undecided: list[_Heard] = []  # sensed, waiting for their airtime to end
+        self._tx = Transmissions.empty()  # recent transmissions, the interferers
+        self._tx_first = 0  # the running number of self._tx's first transmission
+        self._tx_count = 0
         # Set (by the run) once HELLOs come through post(): the per-packet precomputation is then skipped.
         self.batched = False
 
@@ -339,6 +349,9 @@ class Medium:
         if self._flight:
             for block in self._flight.pop_due(now, self._period):
                 self._hand_over(block)
+        if self._airtime_s > 0.0:
+            self._catch_up_airtime(now, final=False)
+            return
         if self._queue:
             block = self._decide_queue()
             due, later = split_due(block, now, self._period)
@@ -350,6 +363,60 @@ class Medium:
     def _decide_queue(self) -> Arrivals:
         """Range, receiver state, loss and latency for every queued HELLO, in the order sent: the same
         tests, the same draws and the same counter updates as :meth:`transmit` of each in turn."""
+        return self._finish(self._sense_queue())
+
+    def _catch_up_airtime(self, now: float, *, final: bool) -> None:
+        """Sense the queue (its own period's ranges), then decide every HELLO whose airtime has ended by
+        now (all of them at the run's end) against every transmission overlapping it (radio.phy)."""
+        if self._queue:
+            heard = self._sense_queue()
+            self._undecided.append(heard)
+            self._tx = self._tx.append(heard.audible)
+            self._tx_count += heard.t_s.shape[0]
+        if not self._undecided:
+            return
+        waiting = _Heard.concat(self._undecided)
+        first_id = self._tx_count - waiting.t_s.shape[0]  # undecided HELLOs are the newest transmissions
+        ready = np.ones(waiting.t_s.shape[0], dtype=bool) if final else waiting.t_s + self._airtime_s <= now
+        if not ready.any():
+            self._undecided = [waiting]
+            return
+        # Stored transmissions: every one since the oldest that can still overlap an undecided HELLO.
+        which = np.flatnonzero(ready) + (first_id - self._tx_first)
+        h, g = overlapping(self._tx.t_s, which, self._airtime_s)
+        decide = waiting.select(ready)
+        rx_store = which[decide.hello_of]
+        half_duplex, collided = interference_losses(
+            self._tx, h, g, rx_store, decide.receivers, decide.distance_m, self._alive.shape[0],
+            capture_db=self._capture_db, path_loss_exponent=self._path_loss_exponent)
+        ctr = self.counters
+        ctr.lost_half_duplex += int(np.count_nonzero(half_duplex))
+        ctr.lost_collision += int(np.count_nonzero(collided))
+        if self.observer is not None:
+            decide.lost.append((decide.hello_of[half_duplex], decide.receivers[half_duplex],
+                                _RANK[LossReason.HALF_DUPLEX]))
+            decide.lost.append((decide.hello_of[collided], decide.receivers[collided],
+                                _RANK[LossReason.COLLISION]))
+        block = self._finish(decide.receptions(~(half_duplex | collided)))
+        due, later = split_due(block, now, self._period)
+        if due is not None:
+            self._hand_over(due)
+        if later is not None:
+            self._flight.add(later)
+        self._undecided = [waiting.select(~ready)] if not ready.all() else []
+        # Transmissions older than 2 airtimes before now overlap nothing still undecided.
+        old = self._tx.t_s <= now - 2.0 * self._airtime_s
+        old[first_id - self._tx_first + np.flatnonzero(~ready)] = False
+        n_old = int(np.argmin(old)) if not old.all() else old.shape[0]  # a prefix: times are sorted
+        if n_old:
+            keep = np.zeros(old.shape[0], dtype=bool)
+            keep[n_old:] = True
+            self._tx = self._tx.select(keep)
+            self._tx_first += n_old
+
+    def _sense_queue(self) -> _Heard:
+        """The queued HELLOs' fields and who is in range of each and alive, at its own send time (from
+        this period's pairs); counts what was sent, in range, out of range and lost to failed receivers."""
         pairs = self.pairs
         assert pairs is not None, "Medium.refresh must run before transmit"
         assert self.hello_rows is not None
@@ -368,15 +435,30 @@ class Medium:
         ctr.near_out_of_range += int(d2.shape[0]) - n_in
         ctr.in_range += n_in
         ctr.lost_receiver_failed += n_in - n_hear
-        obs = self.observer
         lost: list[tuple[IntArray, IntArray, int]] = []  # (HELLO, receiver, reason rank), for the log
-        if obs is not None:
-            lost.append((hello_of[~in_range], dst[~in_range], 0))
+        if self.observer is not None:
+            lost.append((hello_of[~in_range], dst[~in_range], _RANK[LossReason.OUT_OF_RANGE]))
             failed = in_range & ~hear
-            lost.append((hello_of[failed], dst[failed], 1))
-        distance = np.sqrt(np.maximum(d2[hear], 0.0)) \
-            if obs is not None or (self._has_loss and self.loss.uses_distance) else _EMPTY_F
-        hello_of, dst = hello_of[hear], dst[hear]
+            lost.append((hello_of[failed], dst[failed], _RANK[LossReason.RECEIVER_FAILED]))
+        airtime = self._airtime_s > 0.0
+        need_distance = airtime or self.observer is not None or (self._has_loss and self.loss.uses_distance)
+        distance = np.sqrt(np.maximum(d2, 0.0)) if need_distance else d2
+        audible = Transmissions.empty()
+        if airtime:
+            counts = np.bincount(hello_of[in_range], minlength=m)
+            audible = Transmissions(t, senders, np.concatenate(([0], np.cumsum(counts))).astype(np.int64),
+                                    dst[in_range], distance[in_range])
+        return _Heard(t, senders, rows, hello_of[hear], dst[hear],
+                      distance[hear] if need_distance else _EMPTY_F, lost, audible)
+
+    def _finish(self, heard: _Heard) -> Arrivals:
+        """The loss chain and the latency model for HELLOs whose receptions are otherwise settled, in
+        send order; reports them to the log. Arrivals come ``airtime + delay`` after sending."""
+        t, senders, rows = heard.t_s, heard.senders, heard.rows
+        hello_of, dst, distance, lost = heard.hello_of, heard.receivers, heard.distance_m, heard.lost
+        m = senders.shape[0]
+        ctr = self.counters
+        obs = self.observer
         if self._has_loss and dst.shape[0]:
             keep = self.loss.keep_many(np.take(senders, hello_of), dst, distance,
                                        np.bincount(hello_of, minlength=m))
@@ -384,23 +466,25 @@ class Medium:
             ctr.lost_channel += int(dst.shape[0]) - n_keep
             if n_keep < dst.shape[0]:
                 if obs is not None:
-                    lost.append((hello_of[~keep], dst[~keep], 2))
+                    lost.append((hello_of[~keep], dst[~keep], _RANK[LossReason.CHANNEL]))
                     distance = distance[keep]
                 hello_of, dst = hello_of[keep], dst[keep]
         counts = np.bincount(hello_of, minlength=m)
-        heard = np.flatnonzero(counts)
+        heard_by = np.flatnonzero(counts)
         if self._const_delay_s is not None:
-            d = self._const_delay_s
-            n = counts[heard]
+            # The latency a reception reports is its airtime (none on the paper's disc) plus the delay.
+            lat = self._const_delay_s + self._airtime_s if self._airtime_s > 0.0 else self._const_delay_s
+            n = counts[heard_by]
             ctr.delivered += int(dst.shape[0])
             acc = ctr.latency_sum_s
-            for x in (d * n).tolist():  # in send order, as each broadcast adds its own
+            for x in (lat * n).tolist():  # in send order, as each broadcast adds its own
                 acc += x
             ctr.latency_sum_s = acc
-            block = Arrivals(t[heard] + d, np.full(heard.shape[0], d), rows[heard], n, dst, self._period)
-            latency = np.full(dst.shape[0], d)
+            block = Arrivals(t[heard_by] + lat, np.full(heard_by.shape[0], lat), rows[heard_by], n, dst,
+                             self._period)
+            latency = np.full(dst.shape[0], lat)
         else:
-            block = self._draw_delays(t, rows, heard, counts[heard], dst)
+            block = self._draw_delays(t, rows, heard_by, counts[heard_by], dst)
             latency = np.repeat(block.delay_s, block.counts)
         if obs is not None:
             obs.on_batch(t, rows, counts, dst, distance, latency, _batch_losses(lost))
@@ -417,6 +501,8 @@ class Medium:
         cnt: list[IntArray] = []
         for h, k in zip(heard.tolist(), n.tolist(), strict=True):
             delays = self.delay.delays(k)
+            if self._airtime_s > 0.0:
+                delays = delays + self._airtime_s
             ctr.delivered += k
             if isinstance(delays, float):
                 ctr.latency_sum_s += delays * k
@@ -459,6 +545,8 @@ class Medium:
     def settle(self) -> ChannelCounters:
         """After the event queue has run dry: take the late receptions out of the delivered counts."""
         self.catch_up()
+        if self._airtime_s > 0.0:
+            self._catch_up_airtime(self.env.now, final=True)  # nothing else will be sent
         for block in self._flight.blocks:  # still in flight after the last step: due by the end, or late
             self._hand_over(block)
         self._flight.blocks = []
@@ -483,9 +571,56 @@ class LossReason:
     RECEIVER_FAILED = "receiver_failed"
     CHANNEL = "channel"
     JAMMED = "jammed"
+    HALF_DUPLEX = "half_duplex"
+    COLLISION = "collision"
 
 
-_RANKED_REASONS = (LossReason.OUT_OF_RANGE, LossReason.RECEIVER_FAILED, LossReason.CHANNEL)
+# The order in which the per-packet path reports a HELLO's losses (and the batched path keeps).
+_RANKED_REASONS = (LossReason.OUT_OF_RANGE, LossReason.RECEIVER_FAILED, LossReason.HALF_DUPLEX,
+                   LossReason.COLLISION, LossReason.CHANNEL)
+_RANK = {r: k for k, r in enumerate(_RANKED_REASONS)}
+
+
+@dataclass
+class _Heard:
+    """Sensed HELLOs (send order): their fields and the receptions left to decide, reception k of HELLO
+    ``hello_of[k]`` (local index) at ``receivers[k]``; what the log has been told is lost; who could
+    hear each (the interferers' side)."""
+
+    t_s: FloatArray
+    senders: IntArray
+    rows: FloatArray
+    hello_of: IntArray
+    receivers: IntArray
+    distance_m: FloatArray
+    lost: list[tuple[IntArray, IntArray, int]]
+    audible: Transmissions
+
+    @staticmethod
+    def concat(parts: list[_Heard]) -> _Heard:
+        if len(parts) == 1:
+            return parts[0]
+        offsets = np.cumsum([0] + [p.t_s.shape[0] for p in parts[:-1]])
+        return _Heard(np.concatenate([p.t_s for p in parts]), np.concatenate([p.senders for p in parts]),
+                      np.concatenate([p.rows for p in parts]),
+                      np.concatenate([p.hello_of + o for p, o in zip(parts, offsets, strict=True)]),
+                      np.concatenate([p.receivers for p in parts]),
+                      np.concatenate([p.distance_m for p in parts]),
+                      [(h + o, r, k) for p, o in zip(parts, offsets, strict=True) for h, r, k in p.lost],
+                      Transmissions.empty())
+
+    def select(self, keep: BoolArray) -> _Heard:
+        """The HELLOs flagged in ``keep``, renumbered, with their receptions and log entries."""
+        new_index = np.cumsum(keep) - 1
+        rx = keep[self.hello_of]
+        lost = [(new_index[h[keep[h]]], r[keep[h]], k) for h, r, k in self.lost]
+        return _Heard(self.t_s[keep], self.senders[keep], self.rows[keep], new_index[self.hello_of[rx]],
+                      self.receivers[rx], self.distance_m[rx], lost, Transmissions.empty())
+
+    def receptions(self, keep: BoolArray) -> _Heard:
+        """The same HELLOs with only the receptions flagged in ``keep``."""
+        return _Heard(self.t_s, self.senders, self.rows, self.hello_of[keep], self.receivers[keep],
+                      self.distance_m[keep], self.lost, self.audible)
 
 
 def _batch_losses(lost: list[tuple[IntArray, IntArray, int]]) -> BatchLosses:

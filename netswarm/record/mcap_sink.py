@@ -412,6 +412,9 @@ class McapRecorder:
             "mean_speed_mps": float(speed[alive].mean()) if n_alive else 0.0,
             "max_speed_mps": float(speed[alive].max()) if n_alive else 0.0,
         }
+        # Receptions lost so far, one count per reason (loss_reason codes), for the layout's plot.
+        summary.update({f"lost_{reason}": k
+                        for reason, k in zip(LOSS_REASONS, pk.lost_by_reason, strict=True)})
         # Undefined before anything was in range / while every table is empty: the field is absent (a gap
         # in a plot). Not null: Lichtblick refuses a channel whose JSON schema allows ["number", "null"].
         if in_range:
@@ -613,7 +616,8 @@ _SUMMARY_SCHEMA: dict[str, Any] = {
     "properties": {k: {"type": "number"} for k in (
         "t_s", "connected", "alive", "arrived", "arrived_fraction", "travel_progress", "true_links",
         "believed_links", "delivery_ratio", "table_age_mean_s", "table_age_max_s", "mean_speed_mps",
-        "max_speed_mps")} | {"travelling": {"type": "boolean"}},
+        "max_speed_mps", *(f"lost_{reason}" for reason in LOSS_REASONS))}
+    | {"travelling": {"type": "boolean"}},
 }
 _LOG_HISTORY_SCHEMA: dict[str, Any] = {
     "title": "netswarm.LogHistory", "type": "object",

@@ -208,6 +208,8 @@ class _Channel:
         lost_channel = int(np.count_nonzero(reason == 1))
         lost_failed = int(np.count_nonzero(reason == 2))
         lost_jammed = int(np.count_nonzero(reason == 3))
+        lost_half_duplex = int(np.count_nonzero(reason == 4))
+        lost_collision = int(np.count_nonzero(reason == 5))
         c.near_out_of_range += int(np.count_nonzero(reason == 0))
         counts = p["hello_delivered"].astype(np.int64)
         lat = p["delivery_latency_s"]
@@ -215,7 +217,10 @@ class _Channel:
         c.lost_channel += lost_channel
         c.lost_receiver_failed += lost_failed
         c.lost_jammed += lost_jammed
-        c.in_range += int(lat.shape[0]) + lost_channel + lost_failed + lost_jammed
+        c.lost_half_duplex += lost_half_duplex
+        c.lost_collision += lost_collision
+        c.in_range += (int(lat.shape[0]) + lost_channel + lost_failed + lost_jammed + lost_half_duplex
+                       + lost_collision)
         if lat.shape[0] == 0:
             return
         nz = counts[counts > 0]

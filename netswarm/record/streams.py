@@ -34,7 +34,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 _LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECEIVER_FAILED: 2,
-              LossReason.JAMMED: 3}
+              LossReason.JAMMED: 3, LossReason.HALF_DUPLEX: 4, LossReason.COLLISION: 5}
 assert tuple(sorted(_LOSS_CODE, key=_LOSS_CODE.__getitem__)) == LOSS_REASONS
 _HELLO_WIDTH = len(Hello._fields)
 _H = {name: i for i, name in enumerate(Hello._fields)}
@@ -141,6 +141,7 @@ class PacketLog(MediumObserver):
     def __init__(self) -> None:
         self.delivered_total = 0
         self.lost_in_range_total = 0  # channel losses and failed receivers: the delivery ratio's misses
+        self.lost_by_reason = [0] * len(LOSS_REASONS)  # receptions lost so far, by loss_reason code
         self.clear()
 
     def clear(self) -> None:
@@ -189,6 +190,8 @@ class PacketLog(MediumObserver):
                                       rows[h, _H["seq"]].astype(np.int64).tolist(), codes,
                                       losses.runs.tolist(), strict=True))
             self.lost_in_range_total += int(losses.runs[np.array(codes) != 0].sum())
+            for code, k in zip(codes, losses.runs.tolist(), strict=True):
+                self.lost_by_reason[code] += k
             self.loss_recv.append(losses.receivers)
 
     def on_loss(self, t_s: float, hello: Hello, receivers: IntArray, reason: str) -> None:
@@ -196,6 +199,7 @@ class PacketLog(MediumObserver):
         self.loss_meta.append((t_s, hello.sender, hello.seq, code, receivers.shape[0]))
         if code:
             self.lost_in_range_total += receivers.shape[0]
+        self.lost_by_reason[code] += receivers.shape[0]
         self.loss_recv.append(receivers)
 
     def encode(self, t_s: float) -> bytes:
