@@ -15,7 +15,9 @@ its pairs.
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import simpy
@@ -76,13 +78,13 @@ def pure_aloha(offered_load: float, *, n_senders: int = 40, airtime_s: float = 0
     rate_hz = offered_load / airtime_s / n_senders
     sent = [0]
 
-    def step():
+    def step() -> Generator[simpy.Event, Any, None]:
         while True:
             medium.catch_up()
             medium.refresh(pos, still, alive, env.now)
             yield env.timeout(1.0)
 
-    def sender(robot: int, gen: np.random.Generator):
+    def sender(robot: int, gen: np.random.Generator) -> Generator[simpy.Event, Any, None]:
         seq = 0
         while True:
             yield env.timeout(float(gen.exponential(1.0 / rate_hz)))
