@@ -77,11 +77,16 @@ def test_a_run_with_long_hellos_loses_them_to_collisions_and_counts_every_recept
                           + c.lost_half_duplex + c.lost_collision)
     # Latency is the airtime plus the latency model's (zero) delay.
     assert c.mean_latency_s == pytest.approx(20_000 * 8 / 1e6)
+    # The run's metrics give the same losses as shares of the in-range receptions.
+    assert r.metrics.lost_collision_fraction == c.lost_collision / c.in_range
+    assert r.metrics.lost_half_duplex_fraction == c.lost_half_duplex / c.in_range
+    assert r.metrics.lost_channel_fraction == 0.0
 
 
 def test_the_paper_disc_has_no_airtime_and_loses_nothing_to_collisions() -> None:
-    c = run(parse_scenario({**_dense(), "radio": {}}), 1).counters
-    assert c.lost_collision == c.lost_half_duplex == 0
+    r = run(parse_scenario({**_dense(), "radio": {}}), 1)
+    assert r.counters.lost_collision == r.counters.lost_half_duplex == 0
+    assert r.metrics.lost_collision_fraction == r.metrics.lost_half_duplex_fraction == 0.0
 
 
 def test_a_logged_protocol_run_is_the_same_run_and_its_log_replays_to_the_same_counters() -> None:

@@ -160,6 +160,11 @@ class RunMetrics:
     # Chatter: mean |v(t) - v(t - dt)| per control round over robots moving in both rounds (m/s); stale
     # tables make a robot's command jump as entries refresh (docs/message-loss.md, "Staleness").
     velocity_change_mean_mps: float = math.nan
+    # In-range HELLO receptions lost, by reason, as shares of those in range (radio.loss's models; and
+    # with radio.phy = "protocol", collisions and half-duplex: docs/channel.md). NaN: nothing in range.
+    lost_channel_fraction: float = math.nan
+    lost_collision_fraction: float = math.nan
+    lost_half_duplex_fraction: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -353,6 +358,9 @@ def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: flo
                                 if dist.shape[0] else nan),
         packets_sent=counters.sent,
         packet_delivery_ratio=counters.delivery_ratio,
+        lost_channel_fraction=counters.share_of_in_range(counters.lost_channel),
+        lost_collision_fraction=counters.share_of_in_range(counters.lost_collision),
+        lost_half_duplex_fraction=counters.share_of_in_range(counters.lost_half_duplex),
         latency_mean_s=counters.mean_latency_s,
         latency_max_s=counters.max_latency_s,
         sim_time_s=sim_time_s,

@@ -33,6 +33,10 @@ class ChannelCounters:
     latency_max_s: float = 0.0
     late: int = 0
 
+    def share_of_in_range(self, count: int) -> float:
+        """``count`` receptions as a share of those in range; NaN (undefined) when none was in range."""
+        return count / self.in_range if self.in_range else math.nan
+
     @property
     def delivery_ratio(self) -> float:
         """Delivered over in range; NaN (undefined) when no reception was in range."""
