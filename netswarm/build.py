@@ -28,7 +28,7 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm.config import Channel, ProtocolPhy, Scenario, ScenarioError, StartRule, Strategy
+from netswarm.config import Channel, ProtocolPhy, Scenario, ScenarioError, SinrPhy, StartRule, Strategy
 from netswarm.control.contract import Controller, ControllerContext
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.obstacle_motion import ObstacleMotion
@@ -46,6 +46,7 @@ from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
 from netswarm.radio.medium import Medium
 from netswarm.radio.packets import NO_HOP, Role
+from netswarm.radio.phy import LinkBudget
 from netswarm.rng import Streams
 from netswarm.world.deployment import deploy, deploy_lattice
 from netswarm.world.faults import clock_periods
@@ -99,18 +100,20 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
             [(b.start_s, b.end_s, b.p) for b in faults.loss_bursts], travel_clock_s,
             streams.generator("faults.loss_bursts"))])
     phy = sc.radio.phy
-    airtime = phy.airtime_s if isinstance(phy, ProtocolPhy) else 0.0
+    airtime = phy.airtime_s if isinstance(phy, ProtocolPhy | SinrPhy) else 0.0
+    budget = LinkBudget(phy.tx_power_dbm, phy.noise_floor_dbm, phy.sinr_threshold_db, phy.path_loss_exponent,
+                        phy.reference_loss_db) if isinstance(phy, SinrPhy) else None
     medium = Medium(
         env, range_m=rc, max_speed_mps=sc.motion.v_max_mps, period_s=sc.motion.control_period_s, loss=loss,
         delay=build_delay_model(sc.radio.latency, streams.generator("radio.latency")),
         deliver=tables.receive, deliver_rows=tables.receive_rows,
         jam=JammedRegions(faults.jammed, dims=sc.swarm.dimensions, clock=travel_clock_s),
         airtime_s=airtime, capture_db=phy.capture_db if isinstance(phy, ProtocolPhy) else None,
-        path_loss_exponent=phy.path_loss_exponent if isinstance(phy, ProtocolPhy) else 3.0)
+        path_loss_exponent=phy.path_loss_exponent if isinstance(phy, ProtocolPhy) else 3.0, budget=budget)
     if airtime > 0.0 and not all(hasattr(m, "keep_many") for m in loss.models):
         # Collisions are decided a period at a time; a model that draws per packet cannot take part.
         kinds = [getattr(m, "name", type(m).__name__) for m in loss.models if not hasattr(m, "keep_many")]
-        raise ScenarioError(f"radio.phy.kind: 'protocol' needs loss models that decide many HELLOs at once "
+        raise ScenarioError(f"radio.phy.kind: '{phy.kind}' needs loss models that decide many HELLOs at once "
                             f"(keep_many); {', '.join(kinds)} cannot")
     return medium
 

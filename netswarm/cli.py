@@ -81,6 +81,7 @@ _TABLE_ROWS: list[tuple[str, str, str]] = [
     ("lost_channel_fraction", "Lost to the loss model (of in range)", "{:.4f}"),
     ("lost_collision_fraction", "Lost to collisions (of in range)", "{:.4f}"),
     ("lost_half_duplex_fraction", "Lost to half-duplex (of in range)", "{:.4f}"),
+    ("lost_below_sinr_fraction", "Lost below SINR (of in range)", "{:.4f}"),
     ("latency_mean_s", "Latency (mean)", "{:.3f} s"),
     ("table_age_mean_s", "Neighbour entry age (mean)", "{:.2f} s"),
     ("table_missing_fraction", "In-range neighbours missing", "{:.4f}"),

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from netswarm.config import ScenarioError, parse_scenario
-from netswarm.radio.phy import Transmissions, interference_losses, overlapping
+from netswarm.config import ScenarioError, SinrPhy, parse_scenario
+from netswarm.radio.phy import LinkBudget, Transmissions, below_sinr, interference_losses, overlapping
 from netswarm.sim import run
 
 
@@ -111,9 +111,68 @@ def test_a_logged_protocol_run_is_the_same_run_and_its_log_replays_to_the_same_c
       "faults": {"loss_bursts": [{"start_s": 1.0, "end_s": 2.0, "p": 0.5}]}},
      "faults.loss_bursts: not available with radio.phy.kind = 'protocol'"),
     ({"radio": {"phy": {"kind": "protocol", "bit_rate_bps": 0}}}, "radio.phy.protocol.bit_rate_bps"),
+    ({"radio": {"channel": "ideal", "phy": {"kind": "sinr"}}}, "radio.phy.kind: must be 'range'"),
 ])
 def test_protocol_model_combinations_it_cannot_honour_are_refused_in_one_line(extra: dict,
                                                                                message: str) -> None:
     with pytest.raises(ScenarioError) as err:
         parse_scenario(extra)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+# ------------------------------------------------------------------------------------------ SINR
+def _budget() -> LinkBudget:
+    return LinkBudget(tx_power_dbm=20.0, noise_floor_dbm=-111.0, sinr_threshold_db=10.0,
+                      path_loss_exponent=3.0, reference_loss_db=46.6777)
+
+
+def test_received_power_is_ns3_log_distance_with_its_defaults() -> None:
+    # ns-3 LogDistancePropagationLossModel: L = 46.6777 dB + 10 * 3 * log10(d / 1 m); 20 dBm sent.
+    got = _budget().received_dbm(np.array([1.0, 10.0, 100.0, 300.0, 0.5]))
+    np.testing.assert_allclose(got, [-26.6777, -56.6777, -86.6777, -100.9913, -26.6777], atol=1e-4)
+
+
+def test_the_default_link_budget_reaches_the_papers_rc() -> None:
+    assert SinrPhy().reach_m == pytest.approx(300.2, abs=0.05)
+    # 6 dB less power: 10 ** (-6 / 30) of the reach.
+    assert SinrPhy(tx_power_dbm=14.0).reach_m == pytest.approx(300.2 * 10 ** (-0.2), rel=1e-4)
+
+
+def test_interference_adds_up_two_interferers_fail_a_hello_each_alone_spares() -> None:
+    # The HELLO from 100 m (-86.68 dBm); each interferer 270 m from the receiver (-99.62 dBm): alone
+    # the SINR is 12.6 dB, both together 9.8 dB, below the 10 dB threshold.
+    one = _tx([0.0, 0.5], [0, 3], [[2], [2]], [[100.0], [270.0]])
+    two = _tx([0.0, 0.5, 0.6], [0, 3, 4], [[2], [2], [2]], [[100.0], [270.0], [270.0]])
+    for tx, lost in ((one, False), (two, True)):
+        h, g = overlapping(tx.t_s, np.array([0]), 1.0)
+        got = below_sinr(tx, h, g, np.array([0]), np.array([2]), np.array([100.0]), 5, _budget())
+        assert got.tolist() == [lost]
+
+
+def test_a_hello_beyond_the_link_budgets_reach_is_lost_below_sinr_without_any_interferer() -> None:
+    tx = _tx([0.0], [0], [[1, 2]], [[150.0, 250.0]])
+    h, g = overlapping(tx.t_s, np.array([0]), 1.0)
+    weak = LinkBudget(14.0, -111.0, 10.0, 3.0, 46.6777)  # reaches 189 m
+    got = below_sinr(tx, h, g, np.array([0, 0]), np.array([1, 2]), np.array([150.0, 250.0]), 3, weak)
+    assert got.tolist() == [False, True]
+
+
+def test_a_sinr_run_counts_its_losses_and_its_log_replays_to_the_same_counters() -> None:
+    from netswarm.record.mcap_sink import McapRecorder
+    from netswarm.record.replay import metrics_from_log
+
+    sc = parse_scenario({**_dense(), "radio": {"phy": {"kind": "sinr", "hello_bytes": 20_000,
+                                                       "tx_power_dbm": 17.0}}})
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mcap"
+        with McapRecorder(sc, 3, path=path, command=["test"]) as rec:
+            logged = run(sc, 3, recorder=rec)
+        replayed = metrics_from_log(path)
+    c = logged.counters
+    assert c.lost_below_sinr > 0 and c.lost_half_duplex > 0 and c.lost_collision == 0
+    assert c.in_range == (c.delivered + c.late + c.lost_channel + c.lost_receiver_failed + c.lost_jammed
+                          + c.lost_half_duplex + c.lost_collision + c.lost_below_sinr)
+    assert logged.metrics.lost_below_sinr_fraction == c.lost_below_sinr / c.in_range
+    plain = run(sc, 3)
+    assert dataclasses.asdict(replayed.counters) == dataclasses.asdict(plain.counters)
+    assert dataclasses.asdict(plain.counters) == dataclasses.asdict(c)

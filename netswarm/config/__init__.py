@@ -68,6 +68,7 @@ from netswarm.config.radio import (
     ProtocolPhy,
     RadioConfig,
     RangePhy,
+    SinrPhy,
     UniformLatency,
 )
 from netswarm.config.run import (
@@ -121,6 +122,7 @@ __all__ = [
     "RunConfig",
     "Scenario",
     "ScenarioError",
+    "SinrPhy",
     "StableRule",
     "StartRule",
     "Strategy",

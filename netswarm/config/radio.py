@@ -145,7 +145,38 @@ class ProtocolPhy(_Frozen):
         return 8.0 * self.hello_bytes / self.bit_rate_bps
 
 
-PhyConfig = Annotated[RangePhy | ProtocolPhy, Field(discriminator="kind")]
+class SinrPhy(_Frozen):
+    """Airtime, half-duplex and reception by signal to interference-plus-noise ratio (docs/channel.md).
+
+    Received power follows log-distance path loss, ``tx_power_dbm - reference_loss_db - 10 n log10(d / 1 m)``
+    (ns-3's ``LogDistancePropagationLossModel``: n = 3, 46.6777 dB at 1 m). A reception survives when its
+    power over the noise floor plus the summed power of every overlapping transmission audible at the
+    receiver (within ``range_m`` of it) is at least ``sinr_threshold_db``. Alone, that is a range: the
+    defaults (20 dBm, -111 dBm, 10 dB) reach 300.2 m, the paper's Rc.
+    """
+
+    kind: Literal["sinr"] = "sinr"
+    hello_bytes: Annotated[int, Field(gt=0, strict=True)] = 100
+    bit_rate_bps: PositiveFloat = 1e6
+    tx_power_dbm: float = 20.0
+    noise_floor_dbm: float = -111.0
+    sinr_threshold_db: float = 10.0
+    path_loss_exponent: PositiveFloat = 3.0
+    reference_loss_db: float = 46.6777
+
+    @property
+    def airtime_s(self) -> float:
+        """How long one HELLO occupies the channel."""
+        return 8.0 * self.hello_bytes / self.bit_rate_bps
+
+    @property
+    def reach_m(self) -> float:
+        """The distance at which a lone HELLO's SNR falls to the threshold (the link budget's range)."""
+        margin_db = self.tx_power_dbm - self.reference_loss_db - self.noise_floor_dbm - self.sinr_threshold_db
+        return float(10.0 ** (margin_db / (10.0 * self.path_loss_exponent)))
+
+
+PhyConfig = Annotated[RangePhy | ProtocolPhy | SinrPhy, Field(discriminator="kind")]
 
 
 class Channel(StrEnum):

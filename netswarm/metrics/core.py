@@ -161,10 +161,12 @@ class RunMetrics:
     # tables make a robot's command jump as entries refresh (docs/message-loss.md, "Staleness").
     velocity_change_mean_mps: float = math.nan
     # In-range HELLO receptions lost, by reason, as shares of those in range (radio.loss's models; and
-    # with radio.phy = "protocol", collisions and half-duplex: docs/channel.md). NaN: nothing in range.
+    # with radio.phy = "protocol" or "sinr", collisions, half-duplex and SINR: docs/channel.md). NaN:
+    # nothing in range.
     lost_channel_fraction: float = math.nan
     lost_collision_fraction: float = math.nan
     lost_half_duplex_fraction: float = math.nan
+    lost_below_sinr_fraction: float = math.nan
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -361,6 +363,7 @@ def fold_run(acc: MetricsAccumulator, *, n_robots: int, path: Path, range_m: flo
         lost_channel_fraction=counters.share_of_in_range(counters.lost_channel),
         lost_collision_fraction=counters.share_of_in_range(counters.lost_collision),
         lost_half_duplex_fraction=counters.share_of_in_range(counters.lost_half_duplex),
+        lost_below_sinr_fraction=counters.share_of_in_range(counters.lost_below_sinr),
         latency_mean_s=counters.mean_latency_s,
         latency_max_s=counters.max_latency_s,
         sim_time_s=sim_time_s,

@@ -35,7 +35,7 @@ from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain
 from netswarm.radio.packets import Hello
 from netswarm.radio.pairs import PairIndex, PairSet
-from netswarm.radio.phy import Transmissions, interference_losses, overlapping
+from netswarm.radio.phy import LinkBudget, Transmissions, below_sinr, interference_losses, overlapping
 
 __all__ = ["BatchLosses", "LossReason", "Medium", "MediumObserver"]
 
@@ -58,7 +58,8 @@ class Medium:
                  period_s: float, loss: LossChain, delay: DelayModel, deliver: DeliverFn,
                  jam: JammedRegions | None = None, exact: bool = False,
                  deliver_rows: DeliverRowsFn | None = None, airtime_s: float = 0.0,
-                 capture_db: float | None = None, path_loss_exponent: float = 3.0) -> None:
+                 capture_db: float | None = None, path_loss_exponent: float = 3.0,
+                 budget: LinkBudget | None = None) -> None:
         self.env = env
         self.jam = jam if jam else None
         # exact=True range-tests every packet individually (the reference the fast path must equal).
@@ -107,6 +108,7 @@ class Medium:
         self._airtime_s = airtime_s
         self._capture_db = capture_db
         self._path_loss_exponent = path_loss_exponent
+        self._budget = budget  # SINR reception instead of the collision rule (radio.phy = "sinr")
         self._undecided: list[_Heard] = []  # sensed, waiting for their airtime to end
         self._tx = Transmissions.empty()  # recent transmissions, the interferers
         self._tx_first = 0  # the running number of self._tx's first transmission
@@ -386,17 +388,25 @@ class Medium:
         h, g = overlapping(self._tx.t_s, which, self._airtime_s)
         decide = waiting.select(ready)
         rx_store = which[decide.hello_of]
+        n = self._alive.shape[0]
         half_duplex, collided = interference_losses(
-            self._tx, h, g, rx_store, decide.receivers, decide.distance_m, self._alive.shape[0],
+            self._tx, h, g, rx_store, decide.receivers, decide.distance_m, n,
             capture_db=self._capture_db, path_loss_exponent=self._path_loss_exponent)
+        reason = LossReason.COLLISION
+        if self._budget is not None:
+            collided = below_sinr(self._tx, h, g, rx_store, decide.receivers, decide.distance_m, n,
+                                  self._budget) & ~half_duplex
+            reason = LossReason.BELOW_SINR
         ctr = self.counters
         ctr.lost_half_duplex += int(np.count_nonzero(half_duplex))
-        ctr.lost_collision += int(np.count_nonzero(collided))
+        if self._budget is not None:
+            ctr.lost_below_sinr += int(np.count_nonzero(collided))
+        else:
+            ctr.lost_collision += int(np.count_nonzero(collided))
         if self.observer is not None:
             decide.lost.append((decide.hello_of[half_duplex], decide.receivers[half_duplex],
                                 _RANK[LossReason.HALF_DUPLEX]))
-            decide.lost.append((decide.hello_of[collided], decide.receivers[collided],
-                                _RANK[LossReason.COLLISION]))
+            decide.lost.append((decide.hello_of[collided], decide.receivers[collided], _RANK[reason]))
         block = self._finish(decide.receptions(~(half_duplex | collided)))
         due, later = split_due(block, now, self._period)
         if due is not None:
@@ -573,11 +583,12 @@ class LossReason:
     JAMMED = "jammed"
     HALF_DUPLEX = "half_duplex"
     COLLISION = "collision"
+    BELOW_SINR = "below_sinr"
 
 
 # The order in which the per-packet path reports a HELLO's losses (and the batched path keeps).
 _RANKED_REASONS = (LossReason.OUT_OF_RANGE, LossReason.RECEIVER_FAILED, LossReason.HALF_DUPLEX,
-                   LossReason.COLLISION, LossReason.CHANNEL)
+                   LossReason.COLLISION, LossReason.BELOW_SINR, LossReason.CHANNEL)
 _RANK = {r: k for k, r in enumerate(_RANKED_REASONS)}
 
 

@@ -9,6 +9,11 @@ at the end of it. A reception of HELLO h at robot r fails if
   (``collision``), unless capture is on and h arrives at least ``capture_db`` stronger than every such g
   (received power by log-distance path loss: ``10 n log10(d_g / d_h)`` dB apart).
 
+The SINR model (``radio.phy = "sinr"``) keeps the airtime and half-duplex and replaces the collision rule:
+a reception survives when its received power over the noise floor plus the sum of every overlapping
+audible transmission's power is at least the threshold (``below_sinr`` otherwise), powers by
+log-distance path loss (:class:`LinkBudget`, ns-3's ``LogDistancePropagationLossModel``).
+
 Two airtimes [t_h, t_h + T) and [t_g, t_g + T) overlap when ``|t_g - t_h| < T``. So a HELLO can be
 decided once every transmission up to ``t_h + T`` is known: the batched medium decides the HELLOs whose
 airtime has ended by the control step and carries the others to the next step, keeping the recent
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Transmissions", "interference_losses", "overlapping"]
+__all__ = ["LinkBudget", "Transmissions", "below_sinr", "interference_losses", "overlapping"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -117,3 +122,42 @@ def interference_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: I
     collided = np.zeros(rx_key.shape[0], dtype=bool)
     collided[hit] = True
     return half_duplex, collided & ~half_duplex
+
+
+@dataclass(frozen=True)
+class LinkBudget:
+    """Log-distance path loss and a reception threshold (``radio.phy = "sinr"``), in dB and dBm."""
+
+    tx_power_dbm: float
+    noise_floor_dbm: float
+    sinr_threshold_db: float
+    path_loss_exponent: float
+    reference_loss_db: float  # at 1 m
+
+    def received_dbm(self, distance_m: FloatArray) -> FloatArray:
+        """``P_tx - L0 - 10 n log10(d / 1 m)``; closer than 1 m counts as 1 m (the reference distance)."""
+        d = np.maximum(np.asarray(distance_m, dtype=float), 1.0)
+        loss_db = self.reference_loss_db + 10.0 * self.path_loss_exponent * np.log10(d)
+        return np.asarray(self.tx_power_dbm - loss_db)
+
+
+def below_sinr(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, rx_robot: IntArray,
+               rx_distance_m: FloatArray, n_robots: int, budget: LinkBudget) -> BoolArray:
+    """Which receptions fail the SINR test: received power over the noise floor plus the summed power of
+    every overlapping transmission audible at the receiver, below the threshold (all in mW)."""
+    rx_key = rx_hello * n_robots + rx_robot
+    order = np.argsort(rx_key, kind="stable")
+    sorted_keys = rx_key[order]
+    counts = tx.ptr[g + 1] - tx.ptr[g]
+    pos = np.arange(int(counts.sum()), dtype=np.int64) + \
+        np.repeat(tx.ptr[g] - (np.cumsum(counts) - counts), counts)
+    keys = np.repeat(h, counts) * n_robots + tx.audible[pos]
+    at = np.searchsorted(sorted_keys, keys)
+    ok = at < sorted_keys.shape[0]
+    ok[ok] = sorted_keys[at[ok]] == keys[ok]
+    interference_mw = np.zeros(rx_key.shape[0])
+    np.add.at(interference_mw, order[at[ok]], 10.0 ** (budget.received_dbm(tx.distance_m[pos][ok]) / 10.0))
+    signal_mw = 10.0 ** (budget.received_dbm(rx_distance_m) / 10.0)
+    noise_mw = 10.0 ** (budget.noise_floor_dbm / 10.0)
+    sinr_db = 10.0 * np.log10(signal_mw / (noise_mw + interference_mw))
+    return np.asarray(sinr_db < budget.sinr_threshold_db)

@@ -210,6 +210,7 @@ class _Channel:
         lost_jammed = int(np.count_nonzero(reason == 3))
         lost_half_duplex = int(np.count_nonzero(reason == 4))
         lost_collision = int(np.count_nonzero(reason == 5))
+        lost_below_sinr = int(np.count_nonzero(reason == 6))
         c.near_out_of_range += int(np.count_nonzero(reason == 0))
         counts = p["hello_delivered"].astype(np.int64)
         lat = p["delivery_latency_s"]
@@ -219,8 +220,9 @@ class _Channel:
         c.lost_jammed += lost_jammed
         c.lost_half_duplex += lost_half_duplex
         c.lost_collision += lost_collision
+        c.lost_below_sinr += lost_below_sinr
         c.in_range += (int(lat.shape[0]) + lost_channel + lost_failed + lost_jammed + lost_half_duplex
-                       + lost_collision)
+                       + lost_collision + lost_below_sinr)
         if lat.shape[0] == 0:
             return
         nz = counts[counts > 0]

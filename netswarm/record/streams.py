@@ -34,7 +34,8 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 _LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECEIVER_FAILED: 2,
-              LossReason.JAMMED: 3, LossReason.HALF_DUPLEX: 4, LossReason.COLLISION: 5}
+              LossReason.JAMMED: 3, LossReason.HALF_DUPLEX: 4, LossReason.COLLISION: 5,
+              LossReason.BELOW_SINR: 6}
 assert tuple(sorted(_LOSS_CODE, key=_LOSS_CODE.__getitem__)) == LOSS_REASONS
 _HELLO_WIDTH = len(Hello._fields)
 _H = {name: i for i, name in enumerate(Hello._fields)}
