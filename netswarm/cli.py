@@ -23,7 +23,7 @@ import threading
 from pathlib import Path
 from typing import IO, Any
 
-from netswarm.config import Scenario, ScenarioError, load_scenario
+from netswarm.config import ProtocolPhy, Scenario, ScenarioError, SinrPhy, load_scenario
 from netswarm.version import __version__
 
 __all__ = ["main"]
@@ -324,6 +324,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     est = check_runnable(scenario)
     print(f"{args.scenario}: ok ({scenario.name}, N={scenario.swarm.n_robots}, path={scenario.path.kind}; "
           f"at most ~{est.memory_bytes / 2**20:,.0f} MiB and ~{est.events:.2g} events)")
+    phy = scenario.radio.phy
+    if isinstance(phy, ProtocolPhy | SinrPhy):
+        # What the physical layer comes to, so that a link budget's range is seen before a run.
+        reach = (f"; the link budget reaches {phy.reach_m:.1f} m against radio.range_m = "
+                 f"{scenario.radio.range_m:g} m" if isinstance(phy, SinrPhy) else "")
+        print(f"  radio.phy = {phy.kind}: {phy.airtime_s * 1e3:.3g} ms of airtime per HELLO{reach}")
     return 0
 
 

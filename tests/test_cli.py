@@ -171,6 +171,14 @@ def test_check_returns_zero_on_a_valid_file(tmp_path: Path, capsys) -> None:
     assert captured.err == ""
 
 
+def test_check_shows_what_a_link_budget_reaches_before_a_run(tmp_path: Path, capsys) -> None:
+    scenario = tmp_path / "sinr.toml"
+    scenario.write_text('name = "sinr"\n[radio.phy]\nkind = "sinr"\ntx_power_dbm = 14.0\n')
+    assert main(["check", str(scenario)]) == 0
+    out = capsys.readouterr().out
+    assert "0.8 ms of airtime" in out and "reaches 189.4 m against radio.range_m = 300 m" in out
+
+
 def test_check_returns_2_on_an_invalid_file(tmp_path: Path, capsys) -> None:
     scenario = _write(tmp_path, BAD_SCENARIOS["desired_beyond_range"][0])
     assert main(["check", str(scenario)]) == EXIT_BAD_INPUT
