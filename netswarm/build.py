@@ -28,7 +28,16 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm.config import Channel, ProtocolPhy, Scenario, ScenarioError, SinrPhy, StartRule, Strategy
+from netswarm.config import (
+    Channel,
+    ProtocolPhy,
+    RangePhy,
+    Scenario,
+    ScenarioError,
+    SinrPhy,
+    StartRule,
+    Strategy,
+)
 from netswarm.control.contract import Controller, ControllerContext
 from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.obstacle_motion import ObstacleMotion
@@ -41,6 +50,7 @@ from netswarm.protocol.hello_fields import AdvertisedValues, HelloFieldContext
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
 from netswarm.protocol.neighbours import NeighbourTables
 from netswarm.protocol.start import StartProtocol
+from netswarm.radio.csma import CarrierSense
 from netswarm.radio.delay import build_delay_model
 from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
@@ -109,13 +119,25 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
         deliver=tables.receive, deliver_rows=tables.receive_rows,
         jam=JammedRegions(faults.jammed, dims=sc.swarm.dimensions, clock=travel_clock_s),
         airtime_s=airtime, capture_db=phy.capture_db if isinstance(phy, ProtocolPhy) else None,
-        path_loss_exponent=phy.path_loss_exponent if isinstance(phy, ProtocolPhy) else 3.0, budget=budget)
+        path_loss_exponent=phy.path_loss_exponent if isinstance(phy, ProtocolPhy) else 3.0, budget=budget,
+        csma=_carrier_sense(phy, streams))
     if airtime > 0.0 and not all(hasattr(m, "keep_many") for m in loss.models):
         # Collisions are decided a period at a time; a model that draws per packet cannot take part.
         kinds = [getattr(m, "name", type(m).__name__) for m in loss.models if not hasattr(m, "keep_many")]
         raise ScenarioError(f"radio.phy.kind: '{phy.kind}' needs loss models that decide many HELLOs at once "
                             f"(keep_many); {', '.join(kinds)} cannot")
     return medium
+
+
+def _carrier_sense(phy: RangePhy | ProtocolPhy | SinrPhy, streams: Streams) -> CarrierSense | None:
+    """Listen-before-send, when the physical layer asks for it; its back-offs from ``radio.csma``."""
+    if not isinstance(phy, ProtocolPhy | SinrPhy) or phy.carrier_sense is None:
+        return None
+    cs = phy.carrier_sense
+    return CarrierSense(airtime_s=phy.airtime_s, sense_delay_s=cs.sense_delay_s,
+                        backoff_mean_s=cs.backoff_mean_s,
+                        max_attempts=cs.max_attempts if cs.max_attempts is not None else 2**62,
+                        rng=streams.generator("radio.csma"))
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""The collision channel against a result nobody here wrote: pure ALOHA (issue #17).
+"""The collision channel against results nobody here wrote: pure ALOHA and non-persistent CSMA (issue #17).
 
 N senders and one receiver (the sink, which never sends) all within range of each other; each sender
 transmits packets of airtime T as a Poisson process, together at offered load G (packets per airtime).
@@ -6,7 +6,12 @@ Abramson's pure ALOHA: a packet survives when no other starts within T either si
 exp(-2G), so the throughput (the share of time the sink spends receiving packets that survive) is
 S = G exp(-2G), at most 1/(2e) at G = 1/2.
 
-The experiment drives :class:`netswarm.radio.medium.Medium` itself, with the protocol model's airtime,
+With carrier sense (``radio.phy.carrier_sense``: a sender that hears the channel busy tries again after a
+random back-off; a transmission is heard ``a T`` after it starts), Kleinrock and Tobagi's unslotted
+non-persistent CSMA gives S = G exp(-aG) / (G (1 + 2a) + exp(-aG)), G now counting every attempt
+(busy ones included): 0.815 at G = 10 with a = 0.01, against ALOHA's 0.
+
+The experiments drive :class:`netswarm.radio.medium.Medium` itself, with the protocol model's airtime,
 collisions and half-duplex (``radio.phy = "protocol"``, no capture), exactly as a run drives it: a SimPy
 process per sender posts its packets, a control step every second catches the medium up and refreshes
 its pairs.
@@ -22,13 +27,14 @@ from typing import Any
 import numpy as np
 import simpy
 
+from netswarm.radio.csma import CarrierSense
 from netswarm.radio.delay import ConstantDelay
 from netswarm.radio.loss import LossChain
 from netswarm.radio.medium import Medium
 from netswarm.radio.packets import HELLO_WIDTH
 from netswarm.rng import Streams
 
-__all__ = ["AlohaResult", "aloha_throughput", "pure_aloha"]
+__all__ = ["AlohaResult", "aloha_throughput", "csma_throughput", "nonpersistent_csma", "pure_aloha"]
 
 
 @dataclass(frozen=True)
@@ -54,9 +60,47 @@ def aloha_throughput(offered_load: float) -> float:
     return offered_load * math.exp(-2.0 * offered_load)
 
 
+def csma_throughput(attempt_load: float, a: float) -> float:
+    """Unslotted non-persistent CSMA's throughput at attempt load G and normalised sensing delay a."""
+    g = attempt_load
+    return g * math.exp(-a * g) / (g * (1.0 + 2.0 * a) + math.exp(-a * g))
+
+
 def pure_aloha(offered_load: float, *, n_senders: int = 40, airtime_s: float = 0.01,
                duration_s: float = 600.0, seed: int = 1) -> AlohaResult:
     """Run the ALOHA experiment at offered load G; packets sent in [0, duration_s) count."""
+    r, _ = _contention(offered_load, None, n_senders=n_senders, airtime_s=airtime_s,
+                       duration_s=duration_s, seed=seed)
+    return r
+
+
+def nonpersistent_csma(new_load: float, *, a: float = 0.01, backoff_airtimes: float = 50.0,
+                       n_senders: int = 40, airtime_s: float = 0.01, duration_s: float = 600.0,
+                       seed: int = 1) -> AlohaResult:
+    """The same experiment with carrier sense at new-packet load ``new_load`` (packets per airtime, below
+    the channel's capacity); the result's ``offered_load`` is the attempt load G the senders made and
+    ``expected`` is Kleinrock-Tobagi's S at that G (back-offs of mean ``backoff_airtimes`` airtimes keep
+    the attempts near the Poisson stream the formula assumes)."""
+    cs = CarrierSense(airtime_s=airtime_s, sense_delay_s=a * airtime_s,
+                      backoff_mean_s=backoff_airtimes * airtime_s, max_attempts=2**62,
+                      rng=Streams(seed).generator("radio.csma"))
+    r, attempts = _contention(new_load, cs, n_senders=n_senders, airtime_s=airtime_s,
+                              duration_s=duration_s, seed=seed)
+    return CsmaResult(attempts * airtime_s / duration_s, r.throughput, r.sent, r.received, a)
+
+
+@dataclass(frozen=True)
+class CsmaResult(AlohaResult):
+    a: float = 0.01  # sensing delay over airtime
+
+    @property
+    def expected(self) -> float:
+        return csma_throughput(self.offered_load, self.a)
+
+
+def _contention(offered_load: float, carrier_sense: CarrierSense | None, *, n_senders: int, airtime_s: float,
+                duration_s: float, seed: int) -> tuple[AlohaResult, int]:
+    """N Poisson senders and a sink at offered (new-packet) load G; with carrier sense or without."""
     env = simpy.Environment()
     n = n_senders + 1  # robot 0 is the sink
     rng = Streams(seed).generator("aloha")
@@ -70,7 +114,7 @@ def pure_aloha(offered_load: float, *, n_senders: int = 40, airtime_s: float = 0
 
     medium = Medium(env, range_m=300.0, max_speed_mps=1.0, period_s=1.0, loss=LossChain([]),
                     delay=ConstantDelay(0.0), deliver=lambda t, h, r: None, deliver_rows=deliver_rows,
-                    airtime_s=airtime_s)
+                    airtime_s=airtime_s, csma=carrier_sense)
     medium.hello_rows = lambda t, s, q: np.zeros((s.shape[0], HELLO_WIDTH))
     medium.batched = True
     alive = np.ones(n, dtype=bool)
@@ -101,4 +145,5 @@ def pure_aloha(offered_load: float, *, n_senders: int = 40, airtime_s: float = 0
     env.run(until=duration_s + 1.0)
     medium.close(duration_s + 1.0)
     medium.settle()
-    return AlohaResult(offered_load, received[0] * airtime_s / duration_s, sent[0], received[0])
+    attempts = carrier_sense.attempts if carrier_sense is not None else sent[0]
+    return AlohaResult(offered_load, received[0] * airtime_s / duration_s, sent[0], received[0]), attempts

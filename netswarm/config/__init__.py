@@ -56,6 +56,7 @@ from netswarm.config.motion import (
 )
 from netswarm.config.radio import (
     BernoulliLoss,
+    CarrierSenseConfig,
     Channel,
     ConstantLatency,
     DistanceLoss,
@@ -89,6 +90,7 @@ __all__ = [
     "AdaptiveConfig",
     "AttractionLaw",
     "BernoulliLoss",
+    "CarrierSenseConfig",
     "Channel",
     "ConstantLatency",
     "ControllerConfig",

@@ -122,6 +122,17 @@ class RangePhy(_Frozen):
     kind: Literal["range"] = "range"
 
 
+class CarrierSenseConfig(_Frozen):
+    """Listen before sending (unslotted non-persistent CSMA, ``radio.csma``): a robot that hears the channel
+    busy tries again after an exponential back-off of mean ``backoff_mean_s``; a transmission is heard
+    from ``sense_delay_s`` after it starts (propagation and detection) to as long after it ends; after
+    ``max_attempts`` busy attempts the HELLO is given up (``deferred``; none: never)."""
+
+    sense_delay_s: NonNegativeFloat = 1e-6
+    backoff_mean_s: PositiveFloat = 0.01
+    max_attempts: Annotated[int, Field(ge=1, strict=True)] | None = None
+
+
 class ProtocolPhy(_Frozen):
     """Airtime, collisions and half-duplex (the protocol model of wireless interference, Gupta-Kumar).
 
@@ -138,6 +149,7 @@ class ProtocolPhy(_Frozen):
     bit_rate_bps: PositiveFloat = 1e6
     capture_db: NonNegativeFloat | None = None
     path_loss_exponent: PositiveFloat = 3.0
+    carrier_sense: CarrierSenseConfig | None = None
 
     @property
     def airtime_s(self) -> float:
@@ -163,6 +175,7 @@ class SinrPhy(_Frozen):
     sinr_threshold_db: float = 10.0
     path_loss_exponent: PositiveFloat = 3.0
     reference_loss_db: float = 46.6777
+    carrier_sense: CarrierSenseConfig | None = None
 
     @property
     def airtime_s(self) -> float:

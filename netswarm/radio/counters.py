@@ -29,6 +29,7 @@ class ChannelCounters:
     lost_half_duplex: int = 0  # the receiver was transmitting (radio.phy = "protocol")
     lost_collision: int = 0  # another audible transmission overlapped (radio.phy = "protocol")
     lost_below_sinr: int = 0  # signal over noise plus interference below threshold (radio.phy = "sinr")
+    deferred: int = 0  # HELLOs given up by carrier sense after max_attempts busy attempts (not sent)
     near_out_of_range: int = 0
     latency_sum_s: float = 0.0
     latency_max_s: float = 0.0

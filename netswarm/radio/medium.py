@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from netswarm.radio.batch import Arrivals, HelloQueue, InFlight, expand_candidates, split_due
 from netswarm.radio.counters import ChannelCounters
+from netswarm.radio.csma import CarrierSense
 from netswarm.radio.delay import DelayModel
 from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain
@@ -59,7 +60,7 @@ class Medium:
                  jam: JammedRegions | None = None, exact: bool = False,
                  deliver_rows: DeliverRowsFn | None = None, airtime_s: float = 0.0,
                  capture_db: float | None = None, path_loss_exponent: float = 3.0,
-                 budget: LinkBudget | None = None) -> None:
+                 budget: LinkBudget | None = None, csma: CarrierSense | None = None) -> None:
         self.env = env
         self.jam = jam if jam else None
         # exact=True range-tests every packet individually (the reference the fast path must equal).
@@ -109,6 +110,7 @@ class Medium:
         self._capture_db = capture_db
         self._path_loss_exponent = path_loss_exponent
         self._budget = budget  # SINR reception instead of the collision rule (radio.phy = "sinr")
+        self._csma = csma  # carrier sense before sending (radio.phy.carrier_sense)
         self._undecided: list[_Heard] = []  # sensed, waiting for their airtime to end
         self._tx = Transmissions.empty()  # recent transmissions, the interferers
         self._tx_first = 0  # the running number of self._tx's first transmission
@@ -370,8 +372,21 @@ class Medium:
     def _catch_up_airtime(self, now: float, *, final: bool) -> None:
         """Sense the queue (its own period's ranges), then decide every HELLO whose airtime has ended by
         now (all of them at the run's end) against every transmission overlapping it (radio.phy)."""
-        if self._queue:
+        heard: _Heard | None = None
+        if self._csma is not None:
+            # Carrier sense first: a HELLO goes on the air at the first attempt that hears the channel
+            # idle (radio.csma); the attempts not yet due wait for the next step.
+            if self._queue:
+                assert self.hello_rows is not None
+                t, senders, seqs = self._queue.take()
+                self._csma.offer(t, senders, self.hello_rows(t, senders, seqs))
+            sent = self._csma.send_due(math.inf if final else now, self._hears)
+            self.counters.deferred = self._csma.deferred
+            if sent.t_s.shape[0]:
+                heard = self._sense(sent.t_s, sent.senders, sent.rows)
+        elif self._queue:
             heard = self._sense_queue()
+        if heard is not None:
             self._undecided.append(heard)
             self._tx = self._tx.append(heard.audible)
             self._tx_count += heard.t_s.shape[0]
@@ -427,14 +442,29 @@ class Medium:
     def _sense_queue(self) -> _Heard:
         """The queued HELLOs' fields and who is in range of each and alive, at its own send time (from
         this period's pairs); counts what was sent, in range, out of range and lost to failed receivers."""
-        pairs = self.pairs
-        assert pairs is not None, "Medium.refresh must run before transmit"
         assert self.hello_rows is not None
         t, senders, seqs = self._queue.take()
+        return self._sense(t, senders, self.hello_rows(t, senders, seqs))
+
+    def _hears(self, robot: int, sender: int, t_s: float) -> bool:
+        """Whether ``robot`` is within range of ``sender`` at ``t_s`` (carrier sense; this period's pairs,
+        their straight-line motion carried back over the airtime for a transmission begun just before)."""
+        pairs = self.pairs
+        assert pairs is not None
+        j0, j1 = int(pairs.indptr[robot]), int(pairs.indptr[robot + 1])
+        j = j0 + int(np.searchsorted(pairs.dst[j0:j1], sender))
+        if j >= j1 or int(pairs.dst[j]) != sender:
+            return False
+        tau = t_s - pairs.t0_s
+        return float(pairs.a[j] + tau * (self._b2[j] + tau * pairs.c[j])) <= self._range2
+
+    def _sense(self, t: FloatArray, senders: IntArray, rows: FloatArray) -> _Heard:
+        """:meth:`_sense_queue` for HELLOs on the air at ``t`` with fields ``rows``."""
+        pairs = self.pairs
+        assert pairs is not None, "Medium.refresh must run before transmit"
         m = senders.shape[0]
         ctr = self.counters
         ctr.sent += m
-        rows = self.hello_rows(t, senders, seqs)
         hello_of, pair = expand_candidates(pairs.indptr, senders)
         tau = np.take(t - pairs.t0_s, hello_of)
         d2 = np.take(pairs.a, pair) + tau * (np.take(self._b2, pair) + tau * np.take(pairs.c, pair))
