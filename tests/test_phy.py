@@ -176,3 +176,20 @@ def test_a_sinr_run_counts_its_losses_and_its_log_replays_to_the_same_counters()
     plain = run(sc, 3)
     assert dataclasses.asdict(replayed.counters) == dataclasses.asdict(plain.counters)
     assert dataclasses.asdict(plain.counters) == dataclasses.asdict(c)
+
+
+def test_a_carrier_sense_run_that_gives_hellos_up_logs_them_and_replays_to_the_same_counters() -> None:
+    from netswarm.record.mcap_sink import McapRecorder
+    from netswarm.record.replay import metrics_from_log
+
+    sc = parse_scenario({**_dense(), "radio": {"phy": {"kind": "protocol", "hello_bytes": 20_000,
+                                                       "carrier_sense": {"max_attempts": 2}}}})
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mcap"
+        with McapRecorder(sc, 4, path=path, command=["test"]) as rec:
+            logged = run(sc, 4, recorder=rec)
+        replayed = metrics_from_log(path)
+    c = logged.counters
+    assert c.deferred > 0  # 160 ms HELLOs from 20 robots: the channel is often busy
+    assert dataclasses.asdict(replayed.counters) == dataclasses.asdict(c)
+    assert dataclasses.asdict(run(sc, 4).counters) == dataclasses.asdict(c)

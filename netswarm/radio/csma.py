@@ -32,11 +32,14 @@ IntArray = NDArray[np.int64]
 
 @dataclass(frozen=True)
 class Sent:
-    """HELLOs that went on the air, in send order (their rows are the fields built at posting)."""
+    """HELLOs that went on the air, in send order (their rows are the fields built at posting), and the
+    HELLOs given up (``given_up_t_s``: the time of the last busy attempt; ``given_up_rows``)."""
 
     t_s: FloatArray
     senders: IntArray
     rows: FloatArray
+    given_up_t_s: FloatArray
+    given_up_rows: FloatArray
 
 
 class CarrierSense:
@@ -72,6 +75,8 @@ class CarrierSense:
         t_out: list[float] = []
         s_out: list[int] = []
         r_out: list[NDArray[np.float64]] = []
+        t_gone: list[float] = []
+        r_gone: list[NDArray[np.float64]] = []
         busy_from, busy_for = self.sense_delay_s, self.airtime_s
         while heap and heap[0][0] < before_s:
             t, order, k, attempt = heapq.heappop(heap)
@@ -90,13 +95,16 @@ class CarrierSense:
                 del self._rows[k]
             elif attempt >= self.max_attempts:
                 self.deferred += 1
+                t_gone.append(t)
+                r_gone.append(row)
                 del self._rows[k]
             else:
                 heapq.heappush(heap, (t + float(self._rng.exponential(self.backoff_mean_s)), order, k,
                                       attempt + 1))
-        width = r_out[0].shape[0] if r_out else 0
+        width = (r_out or r_gone)[0].shape[0] if (r_out or r_gone) else 0
         return Sent(np.array(t_out, dtype=np.float64), np.array(s_out, dtype=np.int64),
-                    np.array(r_out) if r_out else np.zeros((0, width)))
+                    np.array(r_out) if r_out else np.zeros((0, width)),
+                    np.array(t_gone, dtype=np.float64), np.array(r_gone) if r_gone else np.zeros((0, width)))
 
     @property
     def pending(self) -> int:

@@ -382,6 +382,8 @@ class Medium:
                 self._csma.offer(t, senders, self.hello_rows(t, senders, seqs))
             sent = self._csma.send_due(math.inf if final else now, self._hears)
             self.counters.deferred = self._csma.deferred
+            if self.observer is not None and sent.given_up_t_s.shape[0]:
+                self.observer.on_deferred(sent.given_up_t_s, sent.given_up_rows)
             if sent.t_s.shape[0]:
                 heard = self._sense(sent.t_s, sent.senders, sent.rows)
         elif self._queue:
@@ -614,6 +616,7 @@ class LossReason:
     HALF_DUPLEX = "half_duplex"
     COLLISION = "collision"
     BELOW_SINR = "below_sinr"
+    DEFERRED = "deferred"  # a whole HELLO, given up by carrier sense (no receiver)
 
 
 # The order in which the per-packet path reports a HELLO's losses (and the batched path keeps).
@@ -696,6 +699,10 @@ class MediumObserver:
         """HELLOs decided together, in send order: HELLO k (fields ``rows[k]``, sent at ``t_s[k]``)
         reached the next ``counts[k]`` of ``receivers`` (with their distances and latencies); ``losses``
         are the receptions destroyed, in the order :meth:`on_loss` would have seen them."""
+        raise NotImplementedError
+
+    def on_deferred(self, t_s: FloatArray, rows: FloatArray) -> None:
+        """HELLOs (fields ``rows``) that carrier sense gave up at ``t_s``: never sent (batched path)."""
         raise NotImplementedError
 
     def on_transmit(self, t_s: float, hello: Hello, receivers: IntArray, distance_m: FloatArray,

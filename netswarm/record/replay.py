@@ -211,6 +211,7 @@ class _Channel:
         lost_half_duplex = int(np.count_nonzero(reason == 4))
         lost_collision = int(np.count_nonzero(reason == 5))
         lost_below_sinr = int(np.count_nonzero(reason == 6))
+        c.deferred += int(np.count_nonzero(reason == 7))  # whole HELLOs, never in range of anyone
         c.near_out_of_range += int(np.count_nonzero(reason == 0))
         counts = p["hello_delivered"].astype(np.int64)
         lat = p["delivery_latency_s"]

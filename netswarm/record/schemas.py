@@ -80,9 +80,10 @@ START_RECORD = "netswarm.start"  # metadata written first: what identifies the r
 CLOSE_RECORD = "netswarm"  # metadata written at close: the identification plus how the run ended
 RECOVERY_RECORD = "netswarm.recovered"  # added by netswarm recover: where the file came from, what was lost
 MCAP_MAGIC = b"\x89MCAP0\r\n"
-# loss_reason codes 0 .. 6 (new reasons only ever go at the end: old logs keep their meaning)
+# loss_reason codes 0 .. 7 (new reasons only ever go at the end: old logs keep their meaning). Code 7,
+# deferred, is a whole HELLO carrier sense gave up: its row's loss_receiver is -1.
 LOSS_REASONS = ("out_of_range", "channel", "receiver_failed", "jammed", "half_duplex", "collision",
-                "below_sinr")
+                "below_sinr", "deferred")
 
 TABLE_COLUMNS: dict[str, tuple[int, str]] = {
     "added_owner": (2, "<i4"), "added_neighbour": (3, "<i4"), "added_heard_t_s": (4, "<f8"),

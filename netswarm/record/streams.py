@@ -35,7 +35,7 @@ IntArray = NDArray[np.int64]
 
 _LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECEIVER_FAILED: 2,
               LossReason.JAMMED: 3, LossReason.HALF_DUPLEX: 4, LossReason.COLLISION: 5,
-              LossReason.BELOW_SINR: 6}
+              LossReason.BELOW_SINR: 6, LossReason.DEFERRED: 7}
 assert tuple(sorted(_LOSS_CODE, key=_LOSS_CODE.__getitem__)) == LOSS_REASONS
 _HELLO_WIDTH = len(Hello._fields)
 _H = {name: i for i, name in enumerate(Hello._fields)}
@@ -194,6 +194,13 @@ class PacketLog(MediumObserver):
             for code, k in zip(codes, losses.runs.tolist(), strict=True):
                 self.lost_by_reason[code] += k
             self.loss_recv.append(losses.receivers)
+
+    def on_deferred(self, t_s: FloatArray, rows: FloatArray) -> None:
+        code = _LOSS_CODE[LossReason.DEFERRED]
+        self.loss_meta.extend((t, int(s), int(q), code, 1) for t, s, q in zip(
+            t_s.tolist(), rows[:, _H["sender"]].tolist(), rows[:, _H["seq"]].tolist(), strict=True))
+        self.loss_recv.append(np.full(t_s.shape[0], -1, dtype=np.int64))
+        self.lost_by_reason[code] += int(t_s.shape[0])
 
     def on_loss(self, t_s: float, hello: Hello, receivers: IntArray, reason: str) -> None:
         code = _LOSS_CODE[reason]
