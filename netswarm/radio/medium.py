@@ -36,7 +36,14 @@ from netswarm.radio.jamming import JammedRegions
 from netswarm.radio.loss import LossChain
 from netswarm.radio.packets import Hello
 from netswarm.radio.pairs import PairIndex, PairSet
-from netswarm.radio.phy import LinkBudget, Transmissions, below_sinr, interference_losses, overlapping
+from netswarm.radio.phy import (
+    LinkBudget,
+    Transmissions,
+    below_sinr,
+    half_duplex_losses,
+    interference_losses,
+    overlapping,
+)
 
 __all__ = ["BatchLosses", "LossReason", "Medium", "MediumObserver"]
 
@@ -406,20 +413,20 @@ class Medium:
         decide = waiting.select(ready)
         rx_store = which[decide.hello_of]
         n = self._alive.shape[0]
-        half_duplex, collided = interference_losses(
-            self._tx, h, g, rx_store, decide.receivers, decide.distance_m, n,
-            capture_db=self._capture_db, path_loss_exponent=self._path_loss_exponent)
-        reason = LossReason.COLLISION
-        if self._budget is not None:
+        ctr = self.counters
+        if self._budget is None:
+            half_duplex, collided = interference_losses(
+                self._tx, h, g, rx_store, decide.receivers, decide.distance_m, n,
+                capture_db=self._capture_db, path_loss_exponent=self._path_loss_exponent)
+            reason = LossReason.COLLISION
+            ctr.lost_collision += int(np.count_nonzero(collided))
+        else:
+            half_duplex = half_duplex_losses(self._tx, h, g, rx_store, decide.receivers, n)
             collided = below_sinr(self._tx, h, g, rx_store, decide.receivers, decide.distance_m, n,
                                   self._budget) & ~half_duplex
             reason = LossReason.BELOW_SINR
-        ctr = self.counters
-        ctr.lost_half_duplex += int(np.count_nonzero(half_duplex))
-        if self._budget is not None:
             ctr.lost_below_sinr += int(np.count_nonzero(collided))
-        else:
-            ctr.lost_collision += int(np.count_nonzero(collided))
+        ctr.lost_half_duplex += int(np.count_nonzero(half_duplex))
         if self.observer is not None:
             decide.lost.append((decide.hello_of[half_duplex], decide.receivers[half_duplex],
                                 _RANK[LossReason.HALF_DUPLEX]))

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LinkBudget", "Transmissions", "below_sinr", "interference_losses", "overlapping"]
+__all__ = ["LinkBudget", "Transmissions", "below_sinr", "half_duplex_losses", "interference_losses",
+           "overlapping"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -87,39 +88,62 @@ def overlapping(t_s: FloatArray, which: IntArray, airtime_s: float) -> tuple[Int
     return h[other], g[other]
 
 
+class _Receptions:
+    """The receptions being decided (HELLO ``hello[k]`` at robot ``robot[k]``), findable by that pair."""
+
+    def __init__(self, hello: IntArray, robot: IntArray, n_robots: int) -> None:
+        self.n = n_robots
+        keys = hello * n_robots + robot
+        self.size = int(keys.shape[0])
+        self._order = np.argsort(keys, kind="stable")
+        self._sorted = keys[self._order]
+
+    def find(self, hello: IntArray, robot: IntArray) -> IntArray:
+        """Index of each (HELLO, robot) among the receptions (-1: not one of them)."""
+        keys = hello * self.n + robot
+        at = np.searchsorted(self._sorted, keys)
+        ok = at < self.size
+        ok[ok] = self._sorted[at[ok]] == keys[ok]
+        return np.where(ok, self._order[np.minimum(at, max(self.size - 1, 0))], -1)
+
+
+def _interferers(tx: Transmissions, h: IntArray, g: IntArray,
+                 rx: _Receptions) -> tuple[IntArray, FloatArray]:
+    """Every reception of an h that an overlapping g was audible at: the reception's index, and g's
+    sender's distance to its receiver (one entry per such pair)."""
+    counts = tx.ptr[g + 1] - tx.ptr[g]
+    pos = np.arange(int(counts.sum()), dtype=np.int64) + \
+        np.repeat(tx.ptr[g] - (np.cumsum(counts) - counts), counts)
+    hit = rx.find(np.repeat(h, counts), tx.audible[pos])
+    found = hit >= 0
+    return hit[found], tx.distance_m[pos][found]
+
+
+def half_duplex_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, rx_robot: IntArray,
+                       n_robots: int) -> BoolArray:
+    """Which receptions are lost because their receiver was itself transmitting (an overlapping g of its
+    own), given the overlapping pairs (h, g) of :func:`overlapping`."""
+    rx = _Receptions(rx_hello, rx_robot, n_robots)
+    lost = np.zeros(rx.size, dtype=bool)
+    hd = rx.find(h, tx.sender[g])
+    lost[hd[hd >= 0]] = True
+    return lost
+
+
 def interference_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, rx_robot: IntArray,
                         rx_distance_m: FloatArray, n_robots: int, *, capture_db: float | None,
                         path_loss_exponent: float) -> tuple[BoolArray, BoolArray]:
     """Which receptions (HELLO ``rx_hello[k]`` at robot ``rx_robot[k]``, ``rx_distance_m[k]`` from its
     sender) are lost to half-duplex and which (of the rest) to collisions, given the overlapping pairs
     (h, g) of :func:`overlapping`. Returns two masks over the receptions."""
-    rx_key = rx_hello * n_robots + rx_robot
-    order = np.argsort(rx_key, kind="stable")
-    sorted_keys = rx_key[order]
-
-    def lookup(keys: IntArray) -> IntArray:
-        """Position of each key among the receptions (-1: not a reception)."""
-        at = np.searchsorted(sorted_keys, keys)
-        ok = at < sorted_keys.shape[0]
-        ok[ok] = sorted_keys[at[ok]] == keys[ok]
-        return np.where(ok, order[np.minimum(at, max(sorted_keys.shape[0] - 1, 0))], -1)
-
-    half_duplex = np.zeros(rx_key.shape[0], dtype=bool)
-    hd = lookup(h * n_robots + tx.sender[g])
-    half_duplex[hd[hd >= 0]] = True
-    # Every robot that could hear g, as a would-be reception of h: the collisions at it.
-    counts = tx.ptr[g + 1] - tx.ptr[g]
-    pos = np.arange(int(counts.sum()), dtype=np.int64) + \
-        np.repeat(tx.ptr[g] - (np.cumsum(counts) - counts), counts)
-    hit = lookup(np.repeat(h, counts) * n_robots + tx.audible[pos])
-    found = hit >= 0
-    hit, d_interferer = hit[found], tx.distance_m[pos][found]
+    half_duplex = half_duplex_losses(tx, h, g, rx_hello, rx_robot, n_robots)
+    hit, d_interferer = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
     if capture_db is not None:
         # Received power falls as d^-n: the wanted HELLO is 10 n log10(d_g / d_h) dB above the other.
         margin = 10.0 * path_loss_exponent * np.log10(np.maximum(d_interferer, 1e-9) /
                                                       np.maximum(rx_distance_m[hit], 1e-9))
         hit = hit[margin < capture_db]
-    collided = np.zeros(rx_key.shape[0], dtype=bool)
+    collided = np.zeros(half_duplex.shape[0], dtype=bool)
     collided[hit] = True
     return half_duplex, collided & ~half_duplex
 
@@ -145,18 +169,9 @@ def below_sinr(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, 
                rx_distance_m: FloatArray, n_robots: int, budget: LinkBudget) -> BoolArray:
     """Which receptions fail the SINR test: received power over the noise floor plus the summed power of
     every overlapping transmission audible at the receiver, below the threshold (all in mW)."""
-    rx_key = rx_hello * n_robots + rx_robot
-    order = np.argsort(rx_key, kind="stable")
-    sorted_keys = rx_key[order]
-    counts = tx.ptr[g + 1] - tx.ptr[g]
-    pos = np.arange(int(counts.sum()), dtype=np.int64) + \
-        np.repeat(tx.ptr[g] - (np.cumsum(counts) - counts), counts)
-    keys = np.repeat(h, counts) * n_robots + tx.audible[pos]
-    at = np.searchsorted(sorted_keys, keys)
-    ok = at < sorted_keys.shape[0]
-    ok[ok] = sorted_keys[at[ok]] == keys[ok]
-    interference_mw = np.zeros(rx_key.shape[0])
-    np.add.at(interference_mw, order[at[ok]], 10.0 ** (budget.received_dbm(tx.distance_m[pos][ok]) / 10.0))
+    hit, d_interferer = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
+    interference_mw = np.zeros(rx_hello.shape[0])
+    np.add.at(interference_mw, hit, 10.0 ** (budget.received_dbm(d_interferer) / 10.0))
     signal_mw = 10.0 ** (budget.received_dbm(rx_distance_m) / 10.0)
     noise_mw = 10.0 ** (budget.noise_floor_dbm / 10.0)
     sinr_db = 10.0 * np.log10(signal_mw / (noise_mw + interference_mw))
