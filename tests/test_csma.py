@@ -44,7 +44,7 @@ def test_a_robot_never_sends_over_its_own_transmission() -> None:
 def test_a_hello_is_given_up_after_max_attempts_busy_attempts() -> None:
     cs = _cs(max_attempts=1)
     out = _send(cs, [0.0, 0.005], [1, 2])
-    assert out.senders.tolist() == [1] and cs.deferred == 1 and cs.attempts == 2
+    assert out.senders.tolist() == [1] and out.given_up_t_s.tolist() == [0.005] and cs.attempts == 2
 
 
 def test_attempts_not_yet_due_wait_for_the_next_call() -> None:

@@ -52,12 +52,12 @@ class CarrierSense:
         self.backoff_mean_s = backoff_mean_s
         self.max_attempts = max_attempts
         self._rng = rng
-        self._heap: list[tuple[float, int, int, int]] = []  # (attempt time, order, row index, attempt)
-        self._rows: dict[int, tuple[int, NDArray[np.float64]]] = {}  # row index -> (sender, fields)
+        # (attempt time, HELLO number, attempt): the number, unique and in offer order, breaks time ties.
+        self._heap: list[tuple[float, int, int]] = []
+        self._rows: dict[int, tuple[int, NDArray[np.float64]]] = {}  # HELLO number -> (sender, fields)
         self._next = 0
         self._recent: deque[tuple[float, int]] = deque()  # (start time, sender) of recent transmissions
         self.attempts = 0  # every attempt, busy or not (the offered load G of Kleinrock and Tobagi)
-        self.deferred = 0  # HELLOs given up after max_attempts busy attempts
 
     def offer(self, t_s: FloatArray, senders: IntArray, rows: FloatArray) -> None:
         """HELLOs the robots decided to send at ``t_s`` (first attempts then)."""
@@ -65,7 +65,7 @@ class CarrierSense:
             k = self._next
             self._next += 1
             self._rows[k] = (s, row)
-            heapq.heappush(self._heap, (t, k, k, 1))
+            heapq.heappush(self._heap, (t, k, 1))
 
     def send_due(self, before_s: float, hears: Callable[[int, int, float], bool]) -> Sent:
         """Make every attempt due before ``before_s``, in time order; the HELLOs that went on the air.
@@ -79,7 +79,7 @@ class CarrierSense:
         r_gone: list[NDArray[np.float64]] = []
         busy_from, busy_for = self.sense_delay_s, self.airtime_s
         while heap and heap[0][0] < before_s:
-            t, order, k, attempt = heapq.heappop(heap)
+            t, k, attempt = heapq.heappop(heap)
             self.attempts += 1
             # Transmissions that ended (as heard) before t can be forgotten: attempts come in time order.
             while recent and recent[0][0] + busy_from + busy_for <= t:
@@ -94,13 +94,11 @@ class CarrierSense:
                 r_out.append(row)
                 del self._rows[k]
             elif attempt >= self.max_attempts:
-                self.deferred += 1
                 t_gone.append(t)
                 r_gone.append(row)
                 del self._rows[k]
             else:
-                heapq.heappush(heap, (t + float(self._rng.exponential(self.backoff_mean_s)), order, k,
-                                      attempt + 1))
+                heapq.heappush(heap, (t + float(self._rng.exponential(self.backoff_mean_s)), k, attempt + 1))
         width = (r_out or r_gone)[0].shape[0] if (r_out or r_gone) else 0
         return Sent(np.array(t_out, dtype=np.float64), np.array(s_out, dtype=np.int64),
                     np.array(r_out) if r_out else np.zeros((0, width)),

@@ -388,7 +388,7 @@ class Medium:
                 t, senders, seqs = self._queue.take()
                 self._csma.offer(t, senders, self.hello_rows(t, senders, seqs))
             sent = self._csma.send_due(math.inf if final else now, self._hears)
-            self.counters.deferred = self._csma.deferred
+            self.counters.deferred += int(sent.given_up_t_s.shape[0])
             if self.observer is not None and sent.given_up_t_s.shape[0]:
                 self.observer.on_deferred(sent.given_up_t_s, sent.given_up_rows)
             if sent.t_s.shape[0]:
