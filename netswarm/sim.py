@@ -205,39 +205,24 @@ class SwarmRun:
         """The per-packet path: build the HELLO now and let the medium decide it at once."""
         self.medium.transmit(self.make_hello(robot, seq))
 
-    def _advertised_matrix(self) -> FloatArray:
-        """:meth:`_advertised_columns` as an (N, 13) float array, for :meth:`hello_rows`."""
+    def _advertised_arrays(self) -> list[NDArray[Any]]:
+        """Per robot, what its HELLOs carry beyond id, sequence, time and position (the protocols' state
+        as of the last control step), one array per :class:`Hello` field from ``role`` to ``stretch_m``."""
         n = self.n
         start, hier, vel = self.start, self.hierarchy, self.world.vel
-        out = np.empty((n, 13))
-        out[:, 0], out[:, 1], out[:, 2] = self.role, self.hop, self.controller.arrived
-        out[:, 3], out[:, 4], out[:, 5] = self.leader_seq, self.claim_leader, self.claim_epoch
-        out[:, 6] = start.ready_hops if start is not None else 0.0
-        out[:, 7] = start.start_at_s if start is not None else np.inf
-        out[:, 8:11] = vel
-        out[:, 11] = hier.tail if hier is not None else NO_HOP
-        out[:, 12] = hier.stretch_m if hier is not None else 0.0
-        return out
-
-    def _advertised_columns(self) -> list[list[Any]]:
-        """Per robot, what its HELLOs carry beyond id, sequence, time and position (the protocols'
-        state as of the last control step), in :class:`Hello`'s field order."""
-        n = self.n
-        start = self.start
-        ready = start.ready_hops.tolist() if start is not None else [0] * n
-        start_at = start.start_at_s.tolist() if start is not None else [float("inf")] * n
-        vel = self.world.vel
-        tail = self.hierarchy.tail.tolist() if self.hierarchy is not None else [NO_HOP] * n
-        stretch = self.hierarchy.stretch_m.tolist() if self.hierarchy is not None else [0.0] * n
-        return [self.role.tolist(), self.hop.tolist(), self.controller.arrived.tolist(),
-                self.leader_seq.tolist(), self.claim_leader.tolist(), self.claim_epoch.tolist(),
-                ready, start_at, vel[:, 0].tolist(), vel[:, 1].tolist(), vel[:, 2].tolist(), tail, stretch]
+        return [self.role, self.hop, self.controller.arrived, self.leader_seq, self.claim_leader,
+                self.claim_epoch,
+                start.ready_hops if start is not None else np.zeros(n, dtype=np.int64),
+                start.start_at_s if start is not None else np.full(n, np.inf),
+                vel[:, 0], vel[:, 1], vel[:, 2],
+                hier.tail if hier is not None else np.full(n, NO_HOP, dtype=np.int64),
+                hier.stretch_m if hier is not None else np.zeros(n)]
 
     def hello_rows(self, t_s: FloatArray, senders: IntArray, seqs: IntArray) -> FloatArray:
         """The batched medium's HELLOs (``radio.packets.hello_rows``): the same fields as
         :meth:`make_hello` would have built for each at its send time."""
         if self._advert_rows_step != self._step_count:
-            self._advert_rows = self._advertised_matrix()
+            self._advert_rows = np.column_stack(self._advertised_arrays()).astype(np.float64)
             self._advert_rows_step = self._step_count
         world = self.world
         return hello_rows(t_s, senders, seqs, t0_s=world.t0_s, believed_m=world.pos + world.gps_offset,
@@ -250,7 +235,7 @@ class SwarmRun:
         if self._advertised_step != self._step_count:
             # What a HELLO advertises beyond position changes only at control steps: convert it once
             # per step rather than indexing numpy arrays on every HELLO.
-            self._advertised = list(zip(*self._advertised_columns(), strict=True))
+            self._advertised = list(zip(*(a.tolist() for a in self._advertised_arrays()), strict=True))
             self._advertised_step = self._step_count
         return Hello(robot, seq, now, x, y, z, *self._advertised[robot], self._advertised_step)
 
