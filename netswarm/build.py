@@ -113,7 +113,7 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
     airtime = phy.airtime_s if isinstance(phy, ProtocolPhy | SinrPhy) else 0.0
     budget = LinkBudget(phy.tx_power_dbm, phy.noise_floor_dbm, phy.sinr_threshold_db, phy.path_loss_exponent,
                         phy.reference_loss_db) if isinstance(phy, SinrPhy) else None
-    medium = Medium(
+    return Medium(
         env, range_m=rc, max_speed_mps=sc.motion.v_max_mps, period_s=sc.motion.control_period_s, loss=loss,
         delay=build_delay_model(sc.radio.latency, streams.generator("radio.latency")),
         deliver=tables.receive, deliver_rows=tables.receive_rows,
@@ -121,12 +121,6 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
         airtime_s=airtime, capture_db=phy.capture_db if isinstance(phy, ProtocolPhy) else None,
         path_loss_exponent=phy.path_loss_exponent if isinstance(phy, ProtocolPhy) else 3.0, budget=budget,
         csma=_carrier_sense(phy, streams))
-    if airtime > 0.0 and not all(hasattr(m, "keep_many") for m in loss.models):
-        # Collisions are decided a period at a time; a model that draws per packet cannot take part.
-        kinds = [getattr(m, "name", type(m).__name__) for m in loss.models if not hasattr(m, "keep_many")]
-        raise ScenarioError(f"radio.phy.kind: '{phy.kind}' needs loss models that decide many HELLOs at once "
-                            f"(keep_many); {', '.join(kinds)} cannot")
-    return medium
 
 
 def _carrier_sense(phy: RangePhy | ProtocolPhy | SinrPhy, streams: Streams) -> CarrierSense | None:

@@ -135,11 +135,12 @@ class SwarmRun:
         # regions or a loss model that cannot draw for many at once take the per-packet path.
         self.medium.hello_rows = self.hello_rows
         self._advert_rows, self._advert_rows_step = np.zeros((0, 13)), -1
-        self.medium.batched = self.medium.batchable
-        if scenario.radio.phy.kind != "range" and not self.medium.batched:
+        why_not = self.medium.unbatchable_reason()
+        self.medium.batched = why_not is None
+        if scenario.radio.phy.kind != "range" and why_not is not None:
             # Airtime and collisions live on the batched path only: never let them be dropped silently.
             raise ScenarioError(f"radio.phy.kind: '{scenario.radio.phy.kind}' needs the batched medium, "
-                                "which this run's recorder or loss models cannot use")
+                                f"and {why_not}")
         send = self.medium.post if self.medium.batched else self.transmit_hello
         for i in range(n):
             self.env.process(broadcast_hello(

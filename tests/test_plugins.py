@@ -77,6 +77,18 @@ def test_a_plugins_own_parameters_get_the_one_line_errors(drop_near: None) -> No
         parse_scenario(_tiny([{"kind": "drop_near", "radius_m": 2.0}]))
 
 
+def test_a_loss_plugin_that_draws_per_packet_is_refused_with_airtime_naming_itself(drop_near: None) -> None:
+    # Collisions are decided a period at a time: a model without keep_many cannot take part, and the run
+    # says so in one line rather than dropping the physical layer.
+    sc = parse_scenario({**_tiny([{"kind": "drop_near"}]), "radio": {"loss": [{"kind": "drop_near"}],
+                                                                     "phy": {"kind": "protocol"}}})
+    with pytest.raises(ScenarioError) as err:
+        run(sc)
+    message = str(err.value)
+    assert message.startswith("radio.phy.kind: 'protocol' needs the batched medium")
+    assert "drop_near" in message and "keep_many" in message and "\n" not in message
+
+
 def test_an_unknown_kind_is_one_line_naming_the_known_ones() -> None:
     with pytest.raises(ScenarioError) as err:
         parse_scenario(_tiny([{"kind": "shadowing"}]))

@@ -127,12 +127,26 @@ class Medium:
 
     @property
     def batchable(self) -> bool:
-        """Whether :meth:`post` may be used: no per-packet reference, log, or jamming, a row builder and a
-        receiver for rows, and every loss model able to draw for many HELLOs at once (``keep_many``)."""
-        return (not self.exact and self.jam is None
-                and (self.observer is None or self.observer.batched)
-                and self.hello_rows is not None and self._deliver_rows is not None
-                and all(hasattr(m, "keep_many") for m in self.loss.models))
+        """Whether :meth:`post` may be used (:meth:`unbatchable_reason` says why not)."""
+        return self.unbatchable_reason() is None
+
+    def unbatchable_reason(self) -> str | None:
+        """Why the batched path cannot take this medium's HELLOs, or None: it needs no per-packet
+        reference, no jamming, an observer (log) that takes batches, a row builder and a receiver for
+        rows, and every loss model able to draw for many HELLOs at once (``keep_many``)."""
+        if self.exact:
+            return "the per-packet reference (exact=True) decides each HELLO alone"
+        if self.jam is not None:
+            return "jammed regions are decided per packet"
+        if self.observer is not None and not self.observer.batched:
+            return "the recorder takes HELLOs one at a time"
+        if self.hello_rows is None or self._deliver_rows is None:
+            return "nothing builds HELLO rows or takes them"
+        per_packet = [getattr(m, "name", type(m).__name__) for m in self.loss.models
+                      if not hasattr(m, "keep_many")]
+        if per_packet:
+            return f"loss model {', '.join(per_packet)} cannot decide many HELLOs at once (no keep_many)"
+        return None
 
     def refresh(self, pos: FloatArray, vel: FloatArray, alive: BoolArray, t0_s: float) -> PairSet:
         """Rebuild the spatial index for the period starting at ``t0_s`` (called by the integrator)."""
