@@ -364,18 +364,19 @@ class Medium:
         q.sender.append(sender)
         q.seq.append(seq)
 
-    def catch_up(self) -> None:
+    def catch_up(self, *, final: bool = False) -> None:
         """Decide every HELLO posted since the last call, and hand over the receptions due by now.
 
         Called at each control step before the world moves on, before a failure, and before the
-        counters are read mid-run; calling it more often changes nothing.
+        counters are read mid-run; calling it more often changes nothing. ``final``: the run is over and
+        nothing more will be sent, so HELLOs still on the air (or waiting to be) are decided too.
         """
         now = self.env.now
         if self._flight:
             for block in self._flight.pop_due(now, self._period):
                 self._hand_over(block)
         if self._airtime_s > 0.0:
-            self._catch_up_airtime(now, final=False)
+            self._catch_up_airtime(now, final=final)
             return
         if self._queue:
             block = self._decide_queue()
@@ -607,9 +608,7 @@ class Medium:
 
     def settle(self) -> ChannelCounters:
         """After the event queue has run dry: take the late receptions out of the delivered counts."""
-        self.catch_up()
-        if self._airtime_s > 0.0:
-            self._catch_up_airtime(self.env.now, final=True)  # nothing else will be sent
+        self.catch_up(final=True)
         for block in self._flight.blocks:  # still in flight after the last step: due by the end, or late
             self._hand_over(block)
         self._flight.blocks = []
@@ -621,7 +620,8 @@ class Medium:
 @dataclass(frozen=True)
 class BatchLosses:
     """Receptions destroyed, one row each, ordered as the per-packet path reports them: by HELLO, then
-    by reason (out of range, receiver failed, channel), then by receiver."""
+    by reason (in ``_RANKED_REASONS``' order: out of range, receiver failed, half-duplex, collision,
+    below SINR, channel), then by receiver."""
 
     hello: IntArray  # index of the HELLO in its batch
     receivers: IntArray
