@@ -20,7 +20,7 @@ from itertools import chain
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.radio.packets import Hello
+from netswarm.radio.packets import HELLO_WIDTH, Hello
 
 __all__ = ["NeighbourTables", "TableChanges", "TableView"]
 
@@ -194,11 +194,10 @@ class NeighbourTables:
             m = len(inbox)
             # (M, W): one row of Hello columns per queued arrival; fromiter over the flattened tuples
             # is about twice as fast as np.array on a list of NamedTuples.
-            width = len(Hello._fields)
             blocks.insert(0, (
                 np.fromiter((item[0] for item in inbox), dtype=np.float64, count=m),
                 np.fromiter(chain.from_iterable(item[1] for item in inbox), dtype=np.float64,
-                            count=m * width).reshape(m, width),
+                            count=m * HELLO_WIDTH).reshape(m, HELLO_WIDTH),
                 np.fromiter((item[2].shape[0] for item in inbox), dtype=np.int64, count=m),
                 np.concatenate([item[2] for item in inbox])))
         if not blocks:

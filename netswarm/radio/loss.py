@@ -98,7 +98,8 @@ class BernoulliLossModel:
 
     def keep_many(self, senders: IntArray, receivers: IntArray, distance_m: FloatArray,
                   counts: IntArray) -> BoolArray:
-        return self._u.take(receivers.shape[0]) >= self.p
+        # One draw per reception, whoever sent it: many broadcasts draw as one.
+        return self.keep(-1, receivers, distance_m)
 
 
 class DistanceLossModel:
@@ -123,7 +124,8 @@ class DistanceLossModel:
 
     def keep_many(self, senders: IntArray, receivers: IntArray, distance_m: FloatArray,
                   counts: IntArray) -> BoolArray:
-        return self._u.take(receivers.shape[0]) >= self.loss_probability(distance_m)
+        # One draw per reception, whoever sent it: many broadcasts draw as one.
+        return self.keep(-1, receivers, distance_m)
 
 
 class GilbertElliottLossModel:

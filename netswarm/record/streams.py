@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from netswarm.config import Scenario
 from netswarm.radio.medium import BatchLosses, LossReason, MediumObserver
-from netswarm.radio.packets import Hello
+from netswarm.radio.packets import HELLO_WIDTH, Hello
 from netswarm.record.pbwire import enc_double, enc_packed
 from netswarm.record.schemas import LOSS_REASONS, PACKET_COLUMNS, PACKET_T
 
@@ -37,7 +37,6 @@ _LOSS_CODE = {LossReason.OUT_OF_RANGE: 0, LossReason.CHANNEL: 1, LossReason.RECE
               LossReason.JAMMED: 3, LossReason.HALF_DUPLEX: 4, LossReason.COLLISION: 5,
               LossReason.BELOW_SINR: 6, LossReason.DEFERRED: 7}
 assert tuple(sorted(_LOSS_CODE, key=_LOSS_CODE.__getitem__)) == LOSS_REASONS
-_HELLO_WIDTH = len(Hello._fields)
 _H = {name: i for i, name in enumerate(Hello._fields)}
 
 
@@ -141,9 +140,15 @@ class PacketLog(MediumObserver):
 
     def __init__(self) -> None:
         self.delivered_total = 0
-        self.lost_in_range_total = 0  # channel losses and failed receivers: the delivery ratio's misses
-        self.lost_by_reason = [0] * len(LOSS_REASONS)  # receptions lost so far, by loss_reason code
+        self.lost_by_reason = [0] * len(LOSS_REASONS)  # lost so far, by loss_reason code
         self.clear()
+
+    @property
+    def lost_in_range_total(self) -> int:
+        """Receptions in range and lost so far: the delivery ratio's misses (every reason but out of
+        range, and but deferred, a HELLO never sent)."""
+        return sum(self.lost_by_reason) - self.lost_by_reason[_LOSS_CODE[LossReason.OUT_OF_RANGE]] \
+            - self.lost_by_reason[_LOSS_CODE[LossReason.DEFERRED]]
 
     def clear(self) -> None:
         self.hello_t: list[float] = []
@@ -162,8 +167,11 @@ class PacketLog(MediumObserver):
                     latency_s: FloatArray) -> None:
         self.hello_t.append(t_s)
         self.hellos.append(hello)
-        n = receivers.shape[0]
-        self.delivered.append(n)
+        self.delivered.append(receivers.shape[0])
+        self._deliveries(receivers, distance_m, latency_s)
+
+    def _deliveries(self, receivers: IntArray, distance_m: FloatArray, latency_s: FloatArray) -> None:
+        n = int(receivers.shape[0])
         self.delivered_total += n
         if n:
             self.recv.append(receivers)
@@ -177,12 +185,7 @@ class PacketLog(MediumObserver):
         self.row_t.append(t_s)
         self.rows.append(rows)
         self.row_counts.append(counts)
-        n = int(receivers.shape[0])
-        self.delivered_total += n
-        if n:
-            self.recv.append(receivers)
-            self.dist.append(distance_m)
-            self.lat.append(latency_s)
+        self._deliveries(receivers, distance_m, latency_s)
         if losses.runs.shape[0]:
             first = np.concatenate(([0], np.cumsum(losses.runs)[:-1]))
             h = losses.hello[first]
@@ -190,7 +193,6 @@ class PacketLog(MediumObserver):
             self.loss_meta.extend(zip(t_s[h].tolist(), rows[h, _H["sender"]].astype(np.int64).tolist(),
                                       rows[h, _H["seq"]].astype(np.int64).tolist(), codes,
                                       losses.runs.tolist(), strict=True))
-            self.lost_in_range_total += int(losses.runs[np.array(codes) != 0].sum())
             for code, k in zip(codes, losses.runs.tolist(), strict=True):
                 self.lost_by_reason[code] += k
             self.loss_recv.append(losses.receivers)
@@ -205,8 +207,6 @@ class PacketLog(MediumObserver):
     def on_loss(self, t_s: float, hello: Hello, receivers: IntArray, reason: str) -> None:
         code = _LOSS_CODE[reason]
         self.loss_meta.append((t_s, hello.sender, hello.seq, code, receivers.shape[0]))
-        if code:
-            self.lost_in_range_total += receivers.shape[0]
         self.lost_by_reason[code] += receivers.shape[0]
         self.loss_recv.append(receivers)
 
@@ -221,7 +221,7 @@ class PacketLog(MediumObserver):
             counts = np.concatenate(self.row_counts).astype(np.int64)
         elif m:
             h = np.fromiter(chain.from_iterable(self.hellos), dtype=np.float64,
-                            count=m * _HELLO_WIDTH).reshape(m, _HELLO_WIDTH)
+                            count=m * HELLO_WIDTH).reshape(m, HELLO_WIDTH)
             t = np.array(self.hello_t)
             counts = np.array(self.delivered, dtype=np.int64)
         if m:
