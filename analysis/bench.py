@@ -48,13 +48,17 @@ def large_case(n: int, sim_s: float) -> Scenario:
 
 def one_case(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
     """Run one case in this process; its numbers (the parent reads the peak memory)."""
-    mcap_path: Path | None = None
+    if case == "n1000_mcap":
+        # The logged N = 1000 run is bench_logging.py's own large case (scene at 2 Hz): measured once, there.
+        from bench_logging import one_case as logged_case
+
+        logged = logged_case("large", out_dir, 2.0, quick)
+        return {"sim_s": logged["sim_s"], "wall_s": logged["wall_s"], "events": logged["events"],
+                "peak_bytes": logged["peak_bytes"], "file_bytes": float(logged["bytes"])}
     if case == "paper":
         sc = paper_case()
-    elif case.startswith("n1000"):
+    elif case == "n1000":
         sc = large_case(1000, 120.0 if quick else 600.0)
-        if case == "n1000_mcap":
-            mcap_path = out_dir / "n1000.mcap"
     elif case == "n10k":
         sc = large_case(10_000, 20.0 if quick else 60.0)
     elif case == "n100k":
@@ -64,18 +68,11 @@ def one_case(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
     else:
         raise SystemExit(f"--case: unknown case {case!r}")
     t0 = time.perf_counter()
-    if mcap_path is None:
-        r = run(sc, 1)
-        size = math.nan
-    else:
-        from netswarm.record.mcap_sink import McapRecorder
-        with McapRecorder(sc, 1, path=mcap_path, scene_rate_hz=2.0, command=["bench"]) as rec:
-            r = run(sc, 1, recorder=rec)
-        size = float(mcap_path.stat().st_size)
+    r = run(sc, 1)
     wall = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports KiB
     return {"sim_s": r.metrics.sim_time_s, "wall_s": wall, "events": r.events_processed,
-            "peak_bytes": peak, "file_bytes": size}
+            "peak_bytes": peak, "file_bytes": math.nan}
 
 
 def child(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
