@@ -10,10 +10,9 @@ table ``docs/channel.md`` ("Density") quotes; each cell is a mean with its t-bas
 
 from __future__ import annotations
 
-from collections import defaultdict
 from typing import Any
 
-from netswarm.analysis.stats import mean_ci
+from netswarm.analysis.stats import mean_ci, rows_by
 from netswarm.analysis.stats import p as _p  # a row's scenario parameter
 
 Row = dict[str, Any]
@@ -23,14 +22,13 @@ __all__ = ["TABLES", "density"]
 
 def density(rows: list[Row]) -> str:
     """One line per (N, HELLO rate, physical layer)."""
-    cells: dict[tuple[int, float, str], list[Row]] = defaultdict(list)
-    for r in rows:
-        phy = (_p(r, "radio.phy") or {"kind": "range"})["kind"]
-        cells[(int(r["n_robots"]), 1.0 / float(_p(r, "radio.hello_period_s", 1.0)), phy)].append(r)
+    lines = rows_by(rows, lambda r: int(r["n_robots"]),
+                    lambda r: 1.0 / float(_p(r, "radio.hello_period_s", 1.0)),
+                    lambda r: (_p(r, "radio.phy") or {"kind": "range"})["kind"])
     out = ["| N | HELLO rate (Hz) | radio.phy | runs | lost to collisions | lost to half-duplex "
            "| delivery ratio | entry age (s) | T (s) | connected (of steps) | chatter (m/s) | all arrived |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for (n, rate, phy), rs in sorted(cells.items()):
+    for (n, rate, phy), rs in sorted(lines.items()):
         out.append(f"| {n} | {rate:g} | {phy} | {len(rs)} | "
                    f"{mean_ci(r['lost_collision_fraction'] for r in rs).fmt(4)} | "
                    f"{mean_ci(r['lost_half_duplex_fraction'] for r in rs).fmt(4)} | "

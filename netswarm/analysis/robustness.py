@@ -11,11 +11,10 @@ with its t-based 95 % CI over the seeds (:func:`netswarm.analysis.stats.mean_ci`
 from __future__ import annotations
 
 import json
-from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
-from netswarm.analysis.stats import mean_ci
+from netswarm.analysis.stats import mean_ci, rows_by
 from netswarm.analysis.stats import p as _p  # a row's scenario parameter
 from netswarm.config import GilbertElliottLoss
 
@@ -42,13 +41,6 @@ def _loss(r: Row) -> str:
     return "1 Hz, " + " + ".join(parts)
 
 
-def _group(rows: list[Row], *keys: Callable[[Row], Any]) -> dict[tuple[Any, ...], list[Row]]:
-    cells: dict[tuple[Any, ...], list[Row]] = defaultdict(list)
-    for r in rows:
-        cells[tuple(key(r) for key in keys)].append(r)
-    return cells
-
-
 def _count(rows: list[Row], pred: Callable[[Row], bool]) -> int:
     return sum(1 for r in rows if pred(r))
 
@@ -59,7 +51,7 @@ def start(rows: list[Row]) -> str:
     out = ["| channel | N | start | runs | init time (s) | at the 120 s deadline | not biconnected at start "
            "| start skew, max (s) |", "|---|---|---|---|---|---|---|---|"]
     order = {"ideal": 0, "1 Hz": 1}
-    cells = _group(rows, _loss, lambda r: int(_p(r, "swarm.n_robots")), lambda r: _p(r, "run.start"))
+    cells = rows_by(rows, _loss, lambda r: int(_p(r, "swarm.n_robots")), lambda r: _p(r, "run.start"))
     for (ch, n, rule), rs in sorted(cells.items(), key=lambda kv: (order.get(kv[0][0], 2), kv[0][0],
                                                                     kv[0][1], kv[0][2] != "oracle")):
         deadline = _count(rs, lambda r: r["init_time_s"] is not None and r["init_time_s"] >= 120.0 - 1e-9)
@@ -90,7 +82,7 @@ def staleness(rows: list[Row]) -> str:
     """Last-heard against dead-reckoned neighbours: T, E_ff on progress, chatter, per point."""
     out = ["| condition | neighbours | runs | T (s) | E_ff (progress) | chatter, mean abs(dv) per round "
            "(m/s) | all arrived | member loss |", "|---|---|---|---|---|---|---|---|"]
-    cells = _group(rows, _stale_point, lambda r: _p(r, "motion.neighbour_estimate"))
+    cells = rows_by(rows, _stale_point, lambda r: _p(r, "motion.neighbour_estimate"))
     for (point, est), rs in sorted(cells.items(), key=lambda kv: (kv[0][0][:2], kv[0][1])):
         out.append(f"| {point[2]} | {est} | {len(rs)} | {mean_ci(r['travel_time_s'] for r in rs).fmt(1)} | "
                    f"{mean_ci(r['travel_efficiency_progress'] for r in rs).fmt(4)} | "
@@ -112,7 +104,7 @@ def leader(rows: list[Row]) -> str:
     """The leader case under loss, the paper's rules beside the robust variant on the same seeds."""
     out = ["| path | channel | rules | runs | no member loss | connected (mean of steps) | runs connected "
            ">= 99 % | ever split | all arrived | T (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
-    cells = _group(rows, lambda r: _p(r, "path.kind"), _loss, _variant)
+    cells = rows_by(rows, lambda r: _p(r, "path.kind"), _loss, _variant)
     for (path, ch, var), rs in sorted(cells.items()):
         out.append(
             f"| {path} | {ch} | {var} | {len(rs)} | {_count(rs, lambda r: (r['member_loss'] or 0) == 0)} | "

@@ -22,7 +22,7 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["Estimate", "FiguresError", "Row", "case_of", "diff_ci", "group", "isnan_value", "load_store",
-           "mean_ci", "p", "t95", "table_main"]
+           "mean_ci", "p", "rows_by", "t95", "table_main"]
 
 Row = dict[str, Any]
 
@@ -81,6 +81,14 @@ def group(rows: Iterable[Row], key: Callable[[Row], Any],
     for r in rows:
         buckets[key(r)].append(get(r))
     return {k: mean_ci(v) for k, v in buckets.items()}
+
+
+def rows_by(rows: Iterable[Row], *keys: Callable[[Row], Any]) -> dict[tuple[Any, ...], list[Row]]:
+    """Rows grouped by the tuple of ``key(row)`` for each of ``keys`` (one table line per cell)."""
+    out: dict[tuple[Any, ...], list[Row]] = defaultdict(list)
+    for r in rows:
+        out[tuple(key(r) for key in keys)].append(r)
+    return out
 
 
 def diff_ci(a: Estimate, b: Estimate) -> Estimate:
