@@ -156,9 +156,8 @@ class Medium:
         self._period += 1
         self._alive = alive.copy()
         self._lists = None  # built on the first exact-path broadcast of the period
-        self._b2 = 2.0 * pairs.b
         if self.batched:
-            pass  # post() and catch_up() need only the pairs and who is alive
+            self._b2 = 2.0 * pairs.b  # post() and catch_up() need only this, the pairs and who is alive
         elif self.jam is not None or self.exact:
             # Jamming depends on where each receiver is at send time: always take the exact path.
             self._pos0, self._vel0 = pos.copy(), vel.copy()
