@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from netswarm.config import ScenarioError, SinrPhy, parse_scenario
+from netswarm.config import Scenario, ScenarioError, SinrPhy, parse_scenario
 from netswarm.radio.phy import LinkBudget, Transmissions, below_sinr, interference_losses, overlapping
+from netswarm.record.replay import LogMetrics
+from netswarm.result import RunResult
 from netswarm.sim import run
 
 
@@ -89,16 +91,21 @@ def test_the_paper_disc_has_no_airtime_and_loses_nothing_to_collisions() -> None
     assert r.metrics.lost_collision_fraction == r.metrics.lost_half_duplex_fraction == 0.0
 
 
-def test_a_logged_protocol_run_is_the_same_run_and_its_log_replays_to_the_same_counters() -> None:
+def _logged_and_replayed(sc: Scenario, seed: int) -> tuple[RunResult, LogMetrics]:
+    """The run with an MCAP log, and what the log's replay makes of it."""
     from netswarm.record.mcap_sink import McapRecorder
     from netswarm.record.replay import metrics_from_log
 
-    sc = parse_scenario(_dense(hello_bytes=20_000, capture_db=6.0))
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.mcap"
-        with McapRecorder(sc, 2, path=path, command=["test"]) as rec:
-            logged = run(sc, 2, recorder=rec)
-        replayed = metrics_from_log(path)
+        with McapRecorder(sc, seed, path=path, command=["test"]) as rec:
+            logged = run(sc, seed, recorder=rec)
+        return logged, metrics_from_log(path)
+
+
+def test_a_logged_protocol_run_is_the_same_run_and_its_log_replays_to_the_same_counters() -> None:
+    sc = parse_scenario(_dense(hello_bytes=20_000, capture_db=6.0))
+    logged, replayed = _logged_and_replayed(sc, 2)
     plain = run(sc, 2)
     assert dataclasses.asdict(logged.counters) == dataclasses.asdict(plain.counters)
     assert _nan_safe(logged.metrics.as_dict()) == _nan_safe(plain.metrics.as_dict())
@@ -158,16 +165,9 @@ def test_a_hello_beyond_the_link_budgets_reach_is_lost_below_sinr_without_any_in
 
 
 def test_a_sinr_run_counts_its_losses_and_its_log_replays_to_the_same_counters() -> None:
-    from netswarm.record.mcap_sink import McapRecorder
-    from netswarm.record.replay import metrics_from_log
-
     sc = parse_scenario({**_dense(), "radio": {"phy": {"kind": "sinr", "hello_bytes": 20_000,
                                                        "tx_power_dbm": 17.0}}})
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "run.mcap"
-        with McapRecorder(sc, 3, path=path, command=["test"]) as rec:
-            logged = run(sc, 3, recorder=rec)
-        replayed = metrics_from_log(path)
+    logged, replayed = _logged_and_replayed(sc, 3)
     c = logged.counters
     assert c.lost_below_sinr > 0 and c.lost_half_duplex > 0 and c.lost_collision == 0
     assert c.in_range == (c.delivered + c.late + c.lost_channel + c.lost_receiver_failed + c.lost_jammed
@@ -179,16 +179,9 @@ def test_a_sinr_run_counts_its_losses_and_its_log_replays_to_the_same_counters()
 
 
 def test_a_carrier_sense_run_that_gives_hellos_up_logs_them_and_replays_to_the_same_counters() -> None:
-    from netswarm.record.mcap_sink import McapRecorder
-    from netswarm.record.replay import metrics_from_log
-
     sc = parse_scenario({**_dense(), "radio": {"phy": {"kind": "protocol", "hello_bytes": 20_000,
                                                        "carrier_sense": {"max_attempts": 2}}}})
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "run.mcap"
-        with McapRecorder(sc, 4, path=path, command=["test"]) as rec:
-            logged = run(sc, 4, recorder=rec)
-        replayed = metrics_from_log(path)
+    logged, replayed = _logged_and_replayed(sc, 4)
     c = logged.counters
     assert c.deferred > 0  # 160 ms HELLOs from 20 robots: the channel is often busy
     assert dataclasses.asdict(replayed.counters) == dataclasses.asdict(c)
