@@ -57,6 +57,7 @@ from netswarm.radio.loss import LossChain, WindowedLossModel, build_loss_chain
 from netswarm.radio.medium import Medium
 from netswarm.radio.packets import NO_HOP, Role
 from netswarm.radio.phy import LinkBudget
+from netswarm.radio.shadowing import Shadowing
 from netswarm.rng import Streams
 from netswarm.world.deployment import deploy, deploy_lattice
 from netswarm.world.faults import clock_periods
@@ -111,8 +112,13 @@ def build_medium(env: simpy.Environment, sc: Scenario, streams: Streams, tables:
             streams.generator("faults.loss_bursts"))])
     phy = sc.radio.phy
     airtime = phy.airtime_s if isinstance(phy, ProtocolPhy | SinrPhy) else 0.0
-    budget = LinkBudget(phy.tx_power_dbm, phy.noise_floor_dbm, phy.sinr_threshold_db, phy.path_loss_exponent,
-                        phy.reference_loss_db) if isinstance(phy, SinrPhy) else None
+    budget = None
+    if isinstance(phy, SinrPhy):
+        shadowing = Shadowing.from_seed_sequence(
+            phy.shadowing_sigma_db, phy.shadowing_coherence_s,
+            streams.sequence("radio.shadowing")) if phy.shadowing_sigma_db > 0.0 else None
+        budget = LinkBudget(phy.tx_power_dbm, phy.noise_floor_dbm, phy.sinr_threshold_db,
+                            phy.path_loss_exponent, phy.reference_loss_db, shadowing)
     return Medium(
         env, range_m=rc, max_speed_mps=sc.motion.v_max_mps, period_s=sc.motion.control_period_s, loss=loss,
         delay=build_delay_model(sc.radio.latency, streams.generator("radio.latency")),

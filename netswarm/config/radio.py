@@ -164,7 +164,9 @@ class SinrPhy(_Frozen):
     (ns-3's ``LogDistancePropagationLossModel``: n = 3, 46.6777 dB at 1 m). A reception survives when its
     power over the noise floor plus the summed power of every overlapping transmission audible at the
     receiver (within ``range_m`` of it) is at least ``sinr_threshold_db``. Alone, that is a range: the
-    defaults (20 dBm, -111 dBm, 10 dB) reach 300.2 m, the paper's Rc.
+    defaults (20 dBm, -111 dBm, 10 dB) reach 300.2 m, the paper's Rc. ``shadowing_sigma_db`` adds
+    log-normal shadowing per link (:mod:`netswarm.radio.shadowing`): fixed for the run, or changing over
+    ``shadowing_coherence_s``; nothing beyond ``range_m`` is heard either way.
     """
 
     kind: Literal["sinr"] = "sinr"
@@ -175,7 +177,16 @@ class SinrPhy(_Frozen):
     sinr_threshold_db: float = 10.0
     path_loss_exponent: PositiveFloat = 3.0
     reference_loss_db: float = 46.6777
+    shadowing_sigma_db: NonNegativeFloat = 0.0
+    shadowing_coherence_s: PositiveFloat | None = None
     carrier_sense: CarrierSenseConfig | None = None
+
+    @model_validator(mode="after")
+    def _coherence_needs_shadowing(self) -> SinrPhy:
+        if self.shadowing_coherence_s is not None and self.shadowing_sigma_db == 0.0:
+            raise ValueError("shadowing_coherence_s: needs shadowing_sigma_db > 0 (there is no shadowing "
+                             "to change)")
+        return self
 
     @property
     def airtime_s(self) -> float:

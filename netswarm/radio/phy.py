@@ -12,7 +12,8 @@ at the end of it. A reception of HELLO h at robot r fails if
 The SINR model (``radio.phy = "sinr"``) keeps the airtime and half-duplex and replaces the collision rule:
 a reception survives when its received power over the noise floor plus the sum of every overlapping
 audible transmission's power is at least the threshold (``below_sinr`` otherwise), powers by
-log-distance path loss (:class:`LinkBudget`, ns-3's ``LogDistancePropagationLossModel``).
+log-distance path loss (:class:`LinkBudget`, ns-3's ``LogDistancePropagationLossModel``), less each
+link's log-normal shadowing where it is on (:mod:`netswarm.radio.shadowing`).
 
 Two airtimes [t_h, t_h + T) and [t_g, t_g + T) overlap when ``|t_g - t_h| < T``. So a HELLO can be
 decided once every transmission up to ``t_h + T`` is known: the batched medium decides the HELLOs whose
@@ -26,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
+from netswarm.radio.shadowing import Shadowing
 
 __all__ = ["LinkBudget", "Transmissions", "below_sinr", "half_duplex_losses", "interference_losses",
            "overlapping"]
@@ -108,15 +111,15 @@ class _Receptions:
 
 
 def _interferers(tx: Transmissions, h: IntArray, g: IntArray,
-                 rx: _Receptions) -> tuple[IntArray, FloatArray]:
-    """Every reception of an h that an overlapping g was audible at: the reception's index, and g's
-    sender's distance to its receiver (one entry per such pair)."""
+                 rx: _Receptions) -> tuple[IntArray, FloatArray, IntArray]:
+    """Every reception of an h that an overlapping g was audible at: the reception's index, g's
+    sender's distance to its receiver, and g (one entry per such pair)."""
     counts = tx.ptr[g + 1] - tx.ptr[g]
     pos = np.arange(int(counts.sum()), dtype=np.int64) + \
         np.repeat(tx.ptr[g] - (np.cumsum(counts) - counts), counts)
     hit = rx.find(np.repeat(h, counts), tx.audible[pos])
     found = hit >= 0
-    return hit[found], tx.distance_m[pos][found]
+    return hit[found], tx.distance_m[pos][found], np.repeat(g, counts)[found]
 
 
 def half_duplex_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, rx_robot: IntArray,
@@ -137,7 +140,7 @@ def interference_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: I
     sender) are lost to half-duplex and which (of the rest) to collisions, given the overlapping pairs
     (h, g) of :func:`overlapping`. Returns two masks over the receptions."""
     half_duplex = half_duplex_losses(tx, h, g, rx_hello, rx_robot, n_robots)
-    hit, d_interferer = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
+    hit, d_interferer, _ = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
     if capture_db is not None:
         # Received power falls as d^-n: the wanted HELLO is 10 n log10(d_g / d_h) dB above the other.
         margin = 10.0 * path_loss_exponent * np.log10(np.maximum(d_interferer, 1e-9) /
@@ -150,18 +153,26 @@ def interference_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: I
 
 @dataclass(frozen=True)
 class LinkBudget:
-    """Log-distance path loss and a reception threshold (``radio.phy = "sinr"``), in dB and dBm."""
+    """Log-distance path loss, optional log-normal shadowing and a reception threshold
+    (``radio.phy = "sinr"``), in dB and dBm."""
 
     tx_power_dbm: float
     noise_floor_dbm: float
     sinr_threshold_db: float
     path_loss_exponent: float
     reference_loss_db: float  # at 1 m
+    shadowing: Shadowing | None = None
 
-    def received_dbm(self, distance_m: FloatArray) -> FloatArray:
-        """``P_tx - L0 - 10 n log10(d / 1 m)``; closer than 1 m counts as 1 m (the reference distance)."""
+    def received_dbm(self, distance_m: FloatArray, sender: IntArray | None = None,
+                     receiver: IntArray | None = None, t_s: FloatArray | None = None) -> FloatArray:
+        """``P_tx - L0 - 10 n log10(d / 1 m) - X``; closer than 1 m counts as 1 m (the reference distance).
+        X is the shadowing of the link ``sender``-``receiver`` at ``t_s`` (0 without shadowing)."""
         d = np.maximum(np.asarray(distance_m, dtype=float), 1.0)
         loss_db = self.reference_loss_db + 10.0 * self.path_loss_exponent * np.log10(d)
+        if self.shadowing is not None:
+            if sender is None or receiver is None or t_s is None:
+                raise ValueError("received_dbm: shadowing needs the links' sender, receiver and time")
+            loss_db = loss_db + self.shadowing.loss_db(sender, receiver, t_s)
         return np.asarray(self.tx_power_dbm - loss_db)
 
 
@@ -169,10 +180,13 @@ def below_sinr(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, 
                rx_distance_m: FloatArray, n_robots: int, budget: LinkBudget) -> BoolArray:
     """Which receptions fail the SINR test: received power over the noise floor plus the summed power of
     every overlapping transmission audible at the receiver, below the threshold (all in mW)."""
-    hit, d_interferer = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
+    hit, d_interferer, g_of = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
     interference_mw = np.zeros(rx_hello.shape[0])
-    np.add.at(interference_mw, hit, 10.0 ** (budget.received_dbm(d_interferer) / 10.0))
-    signal_mw = 10.0 ** (budget.received_dbm(rx_distance_m) / 10.0)
+    # Each transmission's shadow is its link's at its own send time.
+    p_interferer = budget.received_dbm(d_interferer, tx.sender[g_of], rx_robot[hit], tx.t_s[g_of])
+    np.add.at(interference_mw, hit, 10.0 ** (p_interferer / 10.0))
+    signal_mw = 10.0 ** (budget.received_dbm(rx_distance_m, tx.sender[rx_hello], rx_robot,
+                                             tx.t_s[rx_hello]) / 10.0)
     noise_mw = 10.0 ** (budget.noise_floor_dbm / 10.0)
     sinr_db = 10.0 * np.log10(signal_mw / (noise_mw + interference_mw))
     return np.asarray(sinr_db < budget.sinr_threshold_db)
