@@ -20,6 +20,8 @@ fig12.sqlite           scenarios/paper/sweep_fig12.toml (plus one recorded re-ru
 fig13.sqlite           scenarios/paper/sweep_fig13.toml
 loss_bernoulli.sqlite  scenarios/sweeps/loss_bernoulli.toml (and loss_bursty, latency, hello_period,
                        hello_period_obstacle, timeout: scenarios/sweeps/<name>.toml)
+density.sqlite         scenarios/sweeps/density.toml, density_large.toml, density_leader.toml,
+                       density_leader_large.toml (docs/channel.md)
 =====================  ==================================================
 
 A figure whose store is missing is skipped (and named); no store at all is an error (exit 2).
@@ -34,7 +36,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from netswarm.analysis import failure
+from netswarm.analysis import density, failure
 from netswarm.analysis.paper_figures import fig8, fig9, fig10b, fig11, fig13
 from netswarm.analysis.plotting import Summary, channel_of, pyplot, save, series
 from netswarm.analysis.stats import Estimate, FiguresError, Row, case_of, group, load_store, p
@@ -197,6 +199,17 @@ def draw_all(store_dir: Path, out: Path, *, fig12_rerun: bool = True) -> tuple[l
                                    "HELLO period", out, "hello_period.png", summary, log_x=True))
     else:
         skipped.append("hello_period.png: no hello_period store")
+    if rows.get("density"):
+        written.append(density.density_figure(rows["density"], out, summary))
+        leader = [r for r in rows["density"] if case_of(r) == "leader, robust"]
+        if leader:
+            written.append(density.density_figure(rows["density"], out, summary, case="leader, robust",
+                                                  name="density_leader_robust.png"))
+        if any(case_of(r) == "leader" for r in rows["density"]):
+            written.append(density.density_figure(rows["density"], out, summary, case="leader",
+                                                  name="density_leader.png"))
+    else:
+        skipped.append("density.png: no density.sqlite")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.md").write_text(summary.text(), encoding="utf-8")
     written.append(out / "summary.md")
