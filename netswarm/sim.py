@@ -223,7 +223,9 @@ class SwarmRun:
         """The batched medium's HELLOs (``radio.packets.hello_rows``): the same fields as
         :meth:`make_hello` would have built for each at its send time."""
         if self._advert_rows_step != self._step_count:
-            self._advert_rows = np.column_stack(self._advertised_arrays()).astype(np.float64)
+            # One (fields, N) float array, transposed: a third of column_stack's cost at paper scale,
+            # the same values (every field converts to float64 as column_stack's astype did).
+            self._advert_rows = np.array(self._advertised_arrays(), dtype=np.float64).T
             self._advert_rows_step = self._step_count
         world = self.world
         return hello_rows(t_s, senders, seqs, t0_s=world.t0_s, believed_m=world.pos + world.gps_offset,

@@ -134,7 +134,8 @@ class LeaderlessController:
         feel the topology force only."""
         m = self.cfg.motion
         n = self.n
-        travelling = np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
+        travelling = np.full(n, travelling) if isinstance(travelling, bool) else \
+            np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
         wp = self.path.waypoints
         rd, rc = m.desired_distance_m, self.cfg.radio.range_m
 

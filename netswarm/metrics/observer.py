@@ -100,7 +100,7 @@ class RunMetricsObserver:
             return True
         n = self.n
         owner, nbr = f.table_keys // n, f.table_keys % n
-        d = np.take(f.position, owner, axis=0) - np.take(f.position, nbr, axis=0)
+        d = f.position.take(owner, axis=0) - f.position.take(nbr, axis=0)
         connected = self.metrics.observe(
             alive=f.alive, src=src, dst=dst, dist=dist, near_dist=f.near_dist,
             table_keys=f.table_keys, table_age_s=f.t_s - f.table_heard_s,

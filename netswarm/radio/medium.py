@@ -489,11 +489,11 @@ class Medium:
         ctr = self.counters
         ctr.sent += m
         hello_of, pair = expand_candidates(pairs.indptr, senders)
-        tau = np.take(t - pairs.t0_s, hello_of)
-        d2 = np.take(pairs.a, pair) + tau * (np.take(self._b2, pair) + tau * np.take(pairs.c, pair))
-        dst = np.take(pairs.dst, pair)
+        tau = (t - pairs.t0_s).take(hello_of)
+        d2 = pairs.a.take(pair) + tau * (self._b2.take(pair) + tau * pairs.c.take(pair))
+        dst = pairs.dst.take(pair)
         in_range = d2 <= self._range2
-        hear = in_range & np.take(self._alive, dst)
+        hear = in_range & self._alive.take(dst)
         n_in, n_hear = int(np.count_nonzero(in_range)), int(np.count_nonzero(hear))
         ctr.near_out_of_range += int(d2.shape[0]) - n_in
         ctr.in_range += n_in
@@ -523,7 +523,7 @@ class Medium:
         ctr = self.counters
         obs = self.observer
         if self._has_loss and dst.shape[0]:
-            keep = self.loss.keep_many(np.take(senders, hello_of), dst, distance,
+            keep = self.loss.keep_many(senders.take(hello_of), dst, distance,
                                        np.bincount(hello_of, minlength=m))
             n_keep = int(np.count_nonzero(keep))
             ctr.lost_channel += int(dst.shape[0]) - n_keep

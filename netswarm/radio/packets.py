@@ -80,8 +80,8 @@ def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArr
     rows[:, 0] = senders
     rows[:, 1] = seqs
     rows[:, 2] = t_s
-    rows[:, 3:6] = np.take(believed_m, senders, axis=0) + \
-        np.take(velocity_mps, senders, axis=0) * (t_s - t0_s)[:, None]
-    rows[:, 6:HELLO_WIDTH - 1] = np.take(advertised, senders, axis=0)
+    rows[:, 3:6] = believed_m.take(senders, axis=0) + \
+        velocity_mps.take(senders, axis=0) * (t_s - t0_s)[:, None]
+    rows[:, 6:HELLO_WIDTH - 1] = advertised.take(senders, axis=0)
     rows[:, HELLO_WIDTH - 1] = advert_step
     return rows

@@ -78,7 +78,7 @@ def _directed(i: IntArray, j: IntArray, n: int) -> tuple[IntArray, IntArray, Int
     dst = np.concatenate((j, i))
     order = np.argsort(src * n + dst)  # deterministic: by sender, then receiver id (keys are unique)
     und = np.concatenate((np.arange(i.shape[0]), np.arange(i.shape[0])))
-    return np.take(src, order), np.take(dst, order), np.take(und, order)
+    return src.take(order), dst.take(order), und.take(order)
 
 
 def _coefficients(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float, i: IntArray,
@@ -86,18 +86,19 @@ def _coefficients(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float
     """The PairSet of the directed pairs (src, dst) — from unordered pairs (i, j) via ``und`` — that are
     within ``radius_m`` at ``t0_s``."""
     # a, b, c are symmetric in the pair (both differences flip sign), so compute them once per
-    # unordered pair; np.take is several times faster than fancy indexing for row gathers.
-    dp = np.take(pos, j, axis=0) - np.take(pos, i, axis=0)
-    dv = np.take(vel, j, axis=0) - np.take(vel, i, axis=0)
+    # unordered pair; ndarray.take is several times faster than fancy indexing for row gathers (and the
+    # method skips np.take's dispatch wrapper, a microsecond a call at paper scale).
+    dp = pos.take(j, axis=0) - pos.take(i, axis=0)
+    dv = vel.take(j, axis=0) - vel.take(i, axis=0)
     a_u = np.einsum("ij,ij->i", dp, dp)
     b_u = np.einsum("ij,ij->i", dp, dv)
     c_u = np.einsum("ij,ij->i", dv, dv)
-    keep = np.flatnonzero(np.take(a_u <= radius_m * radius_m, und))
-    u = np.take(und, keep)
-    src, dst = np.take(src, keep), np.take(dst, keep)
+    keep = np.flatnonzero((a_u <= radius_m * radius_m).take(und))
+    u = und.take(keep)
+    src, dst = src.take(keep), dst.take(keep)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    return PairSet(t0_s, indptr, src, dst, np.take(a_u, u), np.take(b_u, u), np.take(c_u, u))
+    return PairSet(t0_s, indptr, src, dst, a_u.take(u), b_u.take(u), c_u.take(u))
 
 
 class PairIndex:
@@ -143,11 +144,11 @@ def _candidate_pairs_all(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m
     """:func:`candidate_pairs` by testing every directed pair; same pairs, same coefficients."""
     n = pos.shape[0]
     src, dst = _all_directed_pairs(n)
-    dp = np.take(pos, dst, axis=0) - np.take(pos, src, axis=0)
+    dp = pos.take(dst, axis=0) - pos.take(src, axis=0)
     a = np.einsum("ij,ij->i", dp, dp)
     keep = np.flatnonzero(a <= radius_m * radius_m)
-    src, dst, dp, a = np.take(src, keep), np.take(dst, keep), np.take(dp, keep, axis=0), np.take(a, keep)
-    dv = np.take(vel, dst, axis=0) - np.take(vel, src, axis=0)
+    src, dst, dp, a = src.take(keep), dst.take(keep), dp.take(keep, axis=0), a.take(keep)
+    dv = vel.take(dst, axis=0) - vel.take(src, axis=0)
     b = np.einsum("ij,ij->i", dp, dv)
     c = np.einsum("ij,ij->i", dv, dv)
     indptr = np.zeros(n + 1, dtype=np.int64)
