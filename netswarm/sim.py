@@ -223,8 +223,10 @@ class SwarmRun:
         """The batched medium's HELLOs (``radio.packets.hello_rows``): the same fields as
         :meth:`make_hello` would have built for each at its send time."""
         if self._advert_rows_step != self._step_count:
-            # One (fields, N) float array, transposed: a third of column_stack's cost at paper scale,
-            # the same values (every field converts to float64 as column_stack's astype did).
+            # One (fields, N) float array, transposed: a third of column_stack's cost at N = 30 and a sixth
+            # at N = 10,000, the same values (every field converts to float64 as column_stack's astype
+            # did). Left in Fortran order: the one row gather per step this feeds costs less than making
+            # it C-contiguous again would (measured at N = 10,000: 26 + 118 us against 697 + 19).
             self._advert_rows = np.array(self._advertised_arrays(), dtype=np.float64).T
             self._advert_rows_step = self._step_count
         world = self.world
