@@ -1,4 +1,4 @@
-"""The density table (issue #17; :mod:`netswarm.analysis.density`), printed as Markdown from a directory of
+"""The density tables (issue #17; :mod:`netswarm.analysis.density`), printed as Markdown from a directory of
 stores::
 
     python analysis/density.py out/figs

@@ -76,3 +76,15 @@ def test_the_figure_draws_a_line_per_size_and_channel_and_tabulates_every_point(
     lines = [ln for ln in summary.text().splitlines() if ln.startswith("| 20 |")]
     assert sorted(ln.split("|")[2].strip() + "@" + ln.split("|")[3].strip() for ln in lines) == \
         ["disc@1.0", "protocol 1 Mb/s@1.0", "protocol 1 Mb/s@10.0"]  # rates in Hz
+
+
+def test_the_fade_margin_table_lines_up_the_margin_sweeps_runs_by_rules_and_transmit_power() -> None:
+    sinr = {"kind": "sinr", "bit_rate_bps": 250000.0, "shadowing_sigma_db": 4.0}
+    rows = [{**_row(20, 1.0, {**sinr, "tx_power_dbm": 28.0}, 0.0, leader="stop"), "sweep": "density_margin"},
+            {**_row(20, 1.0, sinr, 0.0, leader="heading"), "sweep": "density_margin"},
+            {**_row(20, 1.0, sinr, 0.0, leader="heading"), "sweep": "density_leader"}]
+    cells = _cells(density.fade_margin(rows), 4)
+    assert set(cells) == {("leader", "28", "SINR 250 kb/s, 4 dB shadowing", "1"),
+                          ("leader, robust", "20", "SINR 250 kb/s, 4 dB shadowing", "1")}
+    # ... and the margin sweep's runs stay out of the density tables.
+    assert len(_cells(density.density_leader(rows), 4)) == 1

@@ -22,7 +22,8 @@ from netswarm.analysis.stats import p as _p  # a row's scenario parameter
 
 Row = dict[str, Any]
 
-__all__ = ["TABLES", "breaks", "channel_label", "density_figure", "density_leader", "density_leaderless"]
+__all__ = ["TABLES", "breaks", "channel_label", "density_figure", "density_leader", "density_leaderless",
+           "fade_margin"]
 
 # The order the tables list the channels in: the paper's disc, then more and more loss on the air.
 _CHANNEL_ORDER = {"disc": 0, "protocol 1 Mb/s": 1, "protocol 250 kb/s": 2}
@@ -83,16 +84,25 @@ def _table(rows: list[Row], keys: tuple[Callable[[Row], Any], ...], head: list[s
 
 def density_leaderless(rows: list[Row]) -> str:
     """Fig. 4's leaderless swarm: one line per (N, channel, HELLO rate)."""
-    mine = [r for r in rows if case_of(r) == "leaderless"]
+    mine = [r for r in rows if case_of(r) == "leaderless" and r.get("sweep") != "density_margin"]
     return _table(mine, (lambda r: int(r["n_robots"]), _channel, _rate_hz),
                   ["N", "channel", "HELLO rate (Hz)"])
 
 
 def density_leader(rows: list[Row]) -> str:
     """The leader case, the paper's rules and the robust variant: one line per (rules, N, channel, rate)."""
-    mine = [r for r in rows if case_of(r).startswith("leader") and case_of(r) != "leaderless"]
+    mine = [r for r in rows if case_of(r).startswith("leader") and case_of(r) != "leaderless"
+            and r.get("sweep") != "density_margin"]
     return _table(mine, (case_of, lambda r: int(r["n_robots"]), _channel, _rate_hz),
                   ["rules", "N", "channel", "HELLO rate (Hz)"])
+
+
+def fade_margin(rows: list[Row]) -> str:
+    """density_margin.toml: the leader case over SINR with shadowing, one line per (rules, transmit
+    power); the power buys a fade margin at Rd (5.9 dB at 24 dBm, 9.9 dB at 28 dBm)."""
+    mine = [r for r in rows if r.get("sweep") == "density_margin"]
+    return _table(mine, (case_of, lambda r: float((_p(r, "radio.phy") or {}).get("tx_power_dbm", 20.0)),
+                         _channel, _rate_hz), ["rules", "transmit power (dBm)", "channel", "HELLO rate (Hz)"])
 
 
 def breaks(rows: list[Row]) -> str:
@@ -100,7 +110,8 @@ def breaks(rows: list[Row]) -> str:
     member, split (connected in under 99 % of its steps) or did not arrive."""
     out = ["| rules | N | channel | rates with member loss (Hz) | rates with a run connected < 99 % (Hz) "
            "| rates with a run not all arrived (Hz) |", "|---|---|---|---|---|---|"]
-    cells = rows_by(rows, case_of, lambda r: int(r["n_robots"]), _channel)
+    cells = rows_by([r for r in rows if r.get("sweep") != "density_margin"], case_of,
+                    lambda r: int(r["n_robots"]), _channel)
     for (case, n, channel), rs in sorted(cells.items(), key=lambda kv: (kv[0][0], kv[0][1],
                                                                           _CHANNEL_ORDER.get(kv[0][2], 9),
                                                                           kv[0][2])):
@@ -114,7 +125,8 @@ def breaks(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
-TABLES = (("density", density_leaderless), ("density", density_leader), ("density", breaks))
+TABLES = (("density", density_leaderless), ("density", density_leader), ("density", breaks),
+          ("density", fade_margin))
 
 
 # The figure's panels: what the channel does (loss, staleness), then what the swarm does.
@@ -136,7 +148,7 @@ def density_figure(rows: list[Row], out: Path, summary: Summary, *, case: str = 
     (``case``, as :func:`netswarm.analysis.stats.case_of` names it), 95 % t-based CIs over the seeds."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(15, 8))
-    mine = [r for r in rows if case_of(r) == case]
+    mine = [r for r in rows if case_of(r) == case and r.get("sweep") != "density_margin"]
     cells = rows_by(mine, lambda r: int(r["n_robots"]), _channel)
     table: list[list[Any]] = []
     for (n, channel), rs in sorted(cells.items(), key=lambda kv: (kv[0][0], _CHANNEL_ORDER.get(kv[0][1], 9))):

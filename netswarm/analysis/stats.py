@@ -130,7 +130,9 @@ def table_main(argv: list[str] | None, doc: str, prog: str,
             print(f"({name}: no store at {path})", file=sys.stderr)
             continue
         found = True
-        print(f"### {name} ({path})\n")
+        # The table function's one-line summary names the table when a store feeds several.
+        what = " ".join((table.__doc__ or "").strip().split("\n\n")[0].split())
+        print(f"### {name} ({path})" + (f": {what}" if what else "") + "\n")
         print(table(load_store(path)))
         print()
     if not found:
