@@ -112,6 +112,7 @@ class LeaderlessController:
         n = scenario.swarm.n_robots
         self.cfg = scenario
         self.path = path
+        self._last_leg: tuple[FloatArray, float] | None = None
         self.n = n
         self.next_waypoint = np.ones(n, dtype=np.int64) if path.n_waypoints > 1 else np.zeros(n, np.int64)
         self.alpha_ratio = np.full(n, scenario.adaptive.initial_alpha_ratio)
@@ -134,8 +135,13 @@ class LeaderlessController:
         feel the topology force only."""
         m = self.cfg.motion
         n = self.n
-        travelling = np.full(n, travelling) if isinstance(travelling, bool) else \
-            np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
+        if isinstance(travelling, bool):
+            all_travel = any_travel = travelling
+            travelling = np.full(n, travelling)
+        else:
+            travelling = np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
+            all_travel = bool(travelling.all())
+            any_travel = all_travel or bool(travelling.any())
         wp = self.path.waypoints
         rd, rc = m.desired_distance_m, self.cfg.radio.range_m
 
@@ -145,8 +151,6 @@ class LeaderlessController:
         f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
                                          repulsion_m3=m.repulsion_m3, law=m.attraction,
                                          spring_gain=m.spring_gain, diff=diff, dist=dist)
-        all_travel = bool(travelling.all())
-        any_travel = all_travel or bool(travelling.any())
         if not all_travel and self.cfg.run.init_repair:
             repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg,
                                 None if not any_travel else ~travelling)
@@ -224,9 +228,11 @@ class LeaderlessController:
         if self.cfg.motion.waypoint_rule is WaypointRule.PASSED:
             # As for every other waypoint: reaching the plane through T across the last leg counts,
             # so the front of a wide swarm does not stall abreast of T while nobody can reach T itself.
-            seg = self.path.destination - self.path.waypoints[-2]
-            off = believed - self.path.destination
-            at_t |= off @ seg >= -radius * float(np.linalg.norm(seg))
+            if self._last_leg is None:  # the path never changes: its last leg once, not every round
+                seg = self.path.destination - self.path.waypoints[-2]
+                self._last_leg = (seg, float(np.linalg.norm(seg)))
+            seg, seg_len = self._last_leg
+            at_t |= off_t @ seg >= -radius * seg_len
         return at_t & on_last_leg & ~self.is_follower
 
     def _near_arrived(self, view: TableView, dist: FloatArray) -> BoolArray:
