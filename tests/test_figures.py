@@ -115,3 +115,21 @@ def test_figures_without_results_is_a_one_line_error_and_exit_2(tmp_path: Path, 
 def test_each_robust_leader_pacing_is_its_own_case_in_the_loss_figures(params: dict[str, Any], case: str):
     row = {"params": params, "strategy": params["leader.strategy"], "obstacle_clearance_min_m": math.nan}
     assert ns_stats.case_of(row) == case
+
+
+def test_table_scripts_head_each_table_with_its_store_and_summary_and_skip_missing_stores(
+        tmp_path: Path, capsys: Any) -> None:
+    _fig8_store(tmp_path / "fig8.sqlite", {"line": [800.0, 900.0, 1000.0]})
+
+    def first(rows: list[dict[str, Any]]) -> str:
+        """Mean travel time of the runs.
+
+        (Only the first paragraph names the table.)"""
+        return f"{ns_stats.mean_ci(r['travel_time_s'] for r in rows).mean:.1f}"
+
+    code = ns_stats.table_main([str(tmp_path)], "doc", "prog", [("fig8", first), ("absent", first)])
+    out = capsys.readouterr()
+    assert code == 0
+    assert f"### fig8 ({tmp_path / 'fig8.sqlite'}): Mean travel time of the runs.\n\n900.0\n" in out.out
+    assert "(absent: no store at" in out.err
+    assert ns_stats.table_main([str(tmp_path / "nothing")], "doc", "prog", [("fig8", first)]) == 2
