@@ -39,10 +39,9 @@ from netswarm.radio.pairs import PairIndex, PairSet
 from netswarm.radio.phy import (
     LinkBudget,
     Transmissions,
-    below_sinr,
-    half_duplex_losses,
     interference_losses,
     overlapping,
+    sinr_losses,
 )
 
 __all__ = ["BatchLosses", "LossReason", "Medium", "MediumObserver"]
@@ -435,9 +434,8 @@ class Medium:
             reason = LossReason.COLLISION
             ctr.lost_collision += int(np.count_nonzero(collided))
         else:
-            half_duplex = half_duplex_losses(self._tx, h, g, rx_store, decide.receivers, n)
-            collided = below_sinr(self._tx, h, g, rx_store, decide.receivers, decide.distance_m, n,
-                                  self._budget) & ~half_duplex
+            half_duplex, collided = sinr_losses(self._tx, h, g, rx_store, decide.receivers,
+                                                decide.distance_m, n, self._budget)
             reason = LossReason.BELOW_SINR
             ctr.lost_below_sinr += int(np.count_nonzero(collided))
         ctr.lost_half_duplex += int(np.count_nonzero(half_duplex))

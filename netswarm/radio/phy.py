@@ -30,8 +30,8 @@ from numpy.typing import NDArray
 
 from netswarm.radio.shadowing import Shadowing
 
-__all__ = ["LinkBudget", "Transmissions", "below_sinr", "half_duplex_losses", "interference_losses",
-           "overlapping"]
+__all__ = ["LinkBudget", "Transmissions", "below_sinr", "interference_losses", "overlapping",
+           "sinr_losses"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -122,11 +122,9 @@ def _interferers(tx: Transmissions, h: IntArray, g: IntArray,
     return hit[found], tx.distance_m[pos][found], np.repeat(g, counts)[found]
 
 
-def half_duplex_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, rx_robot: IntArray,
-                       n_robots: int) -> BoolArray:
+def _half_duplex(tx: Transmissions, h: IntArray, g: IntArray, rx: _Receptions) -> BoolArray:
     """Which receptions are lost because their receiver was itself transmitting (an overlapping g of its
     own), given the overlapping pairs (h, g) of :func:`overlapping`."""
-    rx = _Receptions(rx_hello, rx_robot, n_robots)
     lost = np.zeros(rx.size, dtype=bool)
     hd = rx.find(h, tx.sender[g])
     lost[hd[hd >= 0]] = True
@@ -139,8 +137,9 @@ def interference_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: I
     """Which receptions (HELLO ``rx_hello[k]`` at robot ``rx_robot[k]``, ``rx_distance_m[k]`` from its
     sender) are lost to half-duplex and which (of the rest) to collisions, given the overlapping pairs
     (h, g) of :func:`overlapping`. Returns two masks over the receptions."""
-    half_duplex = half_duplex_losses(tx, h, g, rx_hello, rx_robot, n_robots)
-    hit, d_interferer, _ = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
+    rx = _Receptions(rx_hello, rx_robot, n_robots)  # one index for both tests
+    half_duplex = _half_duplex(tx, h, g, rx)
+    hit, d_interferer, _ = _interferers(tx, h, g, rx)
     if capture_db is not None:
         # Received power falls as d^-n: the wanted HELLO is 10 n log10(d_g / d_h) dB above the other.
         margin = 10.0 * path_loss_exponent * np.log10(np.maximum(d_interferer, 1e-9) /
@@ -180,7 +179,23 @@ def below_sinr(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, 
                rx_distance_m: FloatArray, n_robots: int, budget: LinkBudget) -> BoolArray:
     """Which receptions fail the SINR test: received power over the noise floor plus the summed power of
     every overlapping transmission audible at the receiver, below the threshold (all in mW)."""
-    hit, d_interferer, g_of = _interferers(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots))
+    return _below_sinr(tx, h, g, _Receptions(rx_hello, rx_robot, n_robots), rx_hello, rx_robot,
+                       rx_distance_m, budget)
+
+
+def sinr_losses(tx: Transmissions, h: IntArray, g: IntArray, rx_hello: IntArray, rx_robot: IntArray,
+                rx_distance_m: FloatArray, n_robots: int, budget: LinkBudget) -> tuple[BoolArray, BoolArray]:
+    """The SINR model's counterpart of :func:`interference_losses`: which receptions are lost to
+    half-duplex and which (of the rest) below SINR. Returns two masks over the receptions."""
+    rx = _Receptions(rx_hello, rx_robot, n_robots)  # one index for both tests
+    half_duplex = _half_duplex(tx, h, g, rx)
+    below = _below_sinr(tx, h, g, rx, rx_hello, rx_robot, rx_distance_m, budget)
+    return half_duplex, below & ~half_duplex
+
+
+def _below_sinr(tx: Transmissions, h: IntArray, g: IntArray, rx: _Receptions, rx_hello: IntArray,
+                rx_robot: IntArray, rx_distance_m: FloatArray, budget: LinkBudget) -> BoolArray:
+    hit, d_interferer, g_of = _interferers(tx, h, g, rx)
     interference_mw = np.zeros(rx_hello.shape[0])
     # Each transmission's shadow is its link's at its own send time.
     p_interferer = budget.received_dbm(d_interferer, tx.sender[g_of], rx_robot[hit], tx.t_s[g_of])
