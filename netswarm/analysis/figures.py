@@ -201,13 +201,10 @@ def draw_all(store_dir: Path, out: Path, *, fig12_rerun: bool = True) -> tuple[l
         skipped.append("hello_period.png: no hello_period store")
     if rows.get("density"):
         written.append(density.density_figure(rows["density"], out, summary))
-        leader = [r for r in rows["density"] if case_of(r) == "leader, robust"]
-        if leader:
-            written.append(density.density_figure(rows["density"], out, summary, case="leader, robust",
-                                                  name="density_leader_robust.png"))
-        if any(case_of(r) == "leader" for r in rows["density"]):
-            written.append(density.density_figure(rows["density"], out, summary, case="leader",
-                                                  name="density_leader.png"))
+        cases = {case_of(r) for r in rows["density"]}
+        for case, name in (("leader, robust", "density_leader_robust.png"), ("leader", "density_leader.png")):
+            if case in cases:
+                written.append(density.density_figure(rows["density"], out, summary, case=case, name=name))
     else:
         skipped.append("density.png: no density.sqlite")
     out.mkdir(parents=True, exist_ok=True)
