@@ -56,6 +56,14 @@ def _on_air(r: Row) -> float | None:
     return sum(known) if known else None
 
 
+_MARGIN_SWEEP = "density_margin"  # its own table (fade_margin); the density tables and figures leave it out
+
+
+def _density_runs(rows: list[Row], case: str | None = None) -> list[Row]:
+    """The density study's runs (not the fade-margin sweep's), of one algorithm if ``case`` is given."""
+    return [r for r in rows if r.get("sweep") != _MARGIN_SWEEP and (case is None or case_of(r) == case)]
+
+
 def _sort_key(cell: tuple[Any, ...]) -> tuple[Any, ...]:
     *head, channel, rate = cell
     return (*head, _CHANNEL_ORDER.get(channel, 9), channel, rate)
@@ -84,15 +92,14 @@ def _table(rows: list[Row], keys: tuple[Callable[[Row], Any], ...], head: list[s
 
 def density_leaderless(rows: list[Row]) -> str:
     """Fig. 4's leaderless swarm: one line per (N, channel, HELLO rate)."""
-    mine = [r for r in rows if case_of(r) == "leaderless" and r.get("sweep") != "density_margin"]
+    mine = _density_runs(rows, "leaderless")
     return _table(mine, (lambda r: int(r["n_robots"]), _channel, _rate_hz),
                   ["N", "channel", "HELLO rate (Hz)"])
 
 
 def density_leader(rows: list[Row]) -> str:
     """The leader case, the paper's rules and the robust variant: one line per (rules, N, channel, rate)."""
-    mine = [r for r in rows if case_of(r).startswith("leader") and case_of(r) != "leaderless"
-            and r.get("sweep") != "density_margin"]
+    mine = [r for r in _density_runs(rows) if case_of(r).startswith("leader") and case_of(r) != "leaderless"]
     return _table(mine, (case_of, lambda r: int(r["n_robots"]), _channel, _rate_hz),
                   ["rules", "N", "channel", "HELLO rate (Hz)"])
 
@@ -100,7 +107,7 @@ def density_leader(rows: list[Row]) -> str:
 def fade_margin(rows: list[Row]) -> str:
     """density_margin.toml: the leader case over SINR with shadowing, one line per (rules, transmit
     power); the power buys a fade margin at Rd (5.9 dB at 24 dBm, 9.9 dB at 28 dBm)."""
-    mine = [r for r in rows if r.get("sweep") == "density_margin"]
+    mine = [r for r in rows if r.get("sweep") == _MARGIN_SWEEP]
     return _table(mine, (case_of, lambda r: float((_p(r, "radio.phy") or {}).get("tx_power_dbm", 20.0)),
                          _channel, _rate_hz), ["rules", "transmit power (dBm)", "channel", "HELLO rate (Hz)"])
 
@@ -110,7 +117,7 @@ def breaks(rows: list[Row]) -> str:
     member, split (connected in under 99 % of its steps) or did not arrive."""
     out = ["| rules | N | channel | rates with member loss (Hz) | rates with a run connected < 99 % (Hz) "
            "| rates with a run not all arrived (Hz) |", "|---|---|---|---|---|---|"]
-    cells = rows_by([r for r in rows if r.get("sweep") != "density_margin"], case_of,
+    cells = rows_by(_density_runs(rows), case_of,
                     lambda r: int(r["n_robots"]), _channel)
     for (case, n, channel), rs in sorted(cells.items(), key=lambda kv: (kv[0][0], kv[0][1],
                                                                           _CHANNEL_ORDER.get(kv[0][2], 9),
@@ -148,7 +155,7 @@ def density_figure(rows: list[Row], out: Path, summary: Summary, *, case: str = 
     (``case``, as :func:`netswarm.analysis.stats.case_of` names it), 95 % t-based CIs over the seeds."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(15, 8))
-    mine = [r for r in rows if case_of(r) == case and r.get("sweep") != "density_margin"]
+    mine = _density_runs(rows, case)
     cells = rows_by(mine, lambda r: int(r["n_robots"]), _channel)
     table: list[list[Any]] = []
     for (n, channel), rs in sorted(cells.items(), key=lambda kv: (kv[0][0], _CHANNEL_ORDER.get(kv[0][1], 9))):
