@@ -49,6 +49,7 @@ from netswarm.protocol.election import ElectionState
 from netswarm.protocol.hello_fields import AdvertisedValues, HelloFieldContext
 from netswarm.protocol.hierarchy import HopIndexProtocol, choose_leader
 from netswarm.protocol.neighbours import NeighbourTables
+from netswarm.protocol.roster import Roster
 from netswarm.protocol.start import StartProtocol
 from netswarm.radio.csma import CarrierSense
 from netswarm.radio.delay import build_delay_model
@@ -156,6 +157,7 @@ class Roles:
     leader_seq: IntArray
     claim_leader: IntArray
     claim_epoch: IntArray
+    roster: Roster | None = None  # leader.rejoin = "roster" (the leader case only)
 
 
 def build_roles(sc: Scenario, path: Path, positions: FloatArray) -> Roles:
@@ -168,6 +170,7 @@ def build_roles(sc: Scenario, path: Path, positions: FloatArray) -> Roles:
     leader_seq = np.full(n, -1, dtype=np.int64)
     leader = -1
     hierarchy: HopIndexProtocol | None = None
+    roster: Roster | None = None
     lc = sc.leader
     controller: Controller
     if lc.strategy is Strategy.LEADERLESS:
@@ -184,8 +187,10 @@ def build_roles(sc: Scenario, path: Path, positions: FloatArray) -> Roles:
         hop, leader_seq = hierarchy.hop, hierarchy.epoch
         role[:] = int(Role.FOLLOWER)
         role[leader] = int(Role.LEADER)
+        if lc.rejoin == "roster":
+            roster = Roster(n, leader, horizon_steps=advert_horizon_steps(sc))
         controller = FollowerController(sc, path, leader, hop, tail=hierarchy.tail,
-                                        stretch=hierarchy.stretch_m)
+                                        stretch=hierarchy.stretch_m, roster=roster)
     avoid: ObstacleMotion | None = None
     election: ElectionState | None = None
     if sc.obstacles.shapes:
@@ -195,7 +200,8 @@ def build_roles(sc: Scenario, path: Path, positions: FloatArray) -> Roles:
             election = ElectionState.empty(n)
             controller = RoleController(sc, path, hop)
     return Roles(controller, leader, hierarchy, avoid, election, role, hop, leader_seq,
-                 claim_leader=np.full(n, -1, dtype=np.int64), claim_epoch=np.zeros(n, dtype=np.int64))
+                 claim_leader=np.full(n, -1, dtype=np.int64), claim_epoch=np.zeros(n, dtype=np.int64),
+                 roster=roster)
 
 
 def build_start(sc: Scenario) -> StartProtocol | None:
@@ -225,14 +231,19 @@ def hello_timing(sc: Scenario, streams: Streams) -> HelloTiming:
                                      streams.generator("faults.clock")), sc.radio.hello_jitter_s, None)
 
 
+def advert_horizon_steps(sc: Scenario) -> int:
+    """How many rounds a round's advertised state is kept: a neighbour timeout's worth and two more
+    (HELLOs still in flight), so every table row can still look up what its HELLO carried."""
+    return math.ceil(sc.radio.neighbour_timeout_s / sc.motion.control_period_s) + 2
+
+
 def build_hello_fields(sc: Scenario) -> AdvertisedValues:
     """The HELLO fields of ``radio.hello_fields``, each from its registry entry; their values are kept
     for a neighbour timeout's worth of rounds and two more (HELLOs still in flight). Two fields of one
     name are a one-line :class:`ScenarioError`."""
     fields = [HELLO_FIELDS.plugin_of(c, f"radio.hello_fields.{i}").build(c, HelloFieldContext(sc))
               for i, c in enumerate(sc.radio.hello_fields)]
-    horizon = math.ceil(sc.radio.neighbour_timeout_s / sc.motion.control_period_s) + 2
-    advertised = AdvertisedValues(fields, sc.swarm.n_robots, horizon_steps=horizon)
+    advertised = AdvertisedValues(fields, sc.swarm.n_robots, horizon_steps=advert_horizon_steps(sc))
     names = advertised.names
     if len(set(names)) < len(names):
         raise ScenarioError(f"radio.hello_fields: two fields share a name ({list(names)})")

@@ -89,6 +89,7 @@ class SwarmRun:
         self.controller: Controller = roles.controller
         self.leader = roles.leader
         self.hierarchy = roles.hierarchy
+        self.roster = roles.roster
         self.avoid = roles.avoid
         self.election = roles.election
         self.role, self.hop, self.leader_seq = roles.role, roles.hop, roles.leader_seq
@@ -365,6 +366,9 @@ class SwarmRun:
         if self.hierarchy is not None:
             # Stretches cost a distance per table row: worked out only where the leader paces by them.
             self.hierarchy.update(seen, now, believed if self.stretch_paced else None)
+        if self.roster is not None:
+            # The gossip merges what the HELLOs carried (positions as heard, not dead-reckoned).
+            self.roster.update(view, now, self._step_count, believed)
         return self._elect(now, view, believed) if self.avoid is not None else None
 
     def _actuate(self, now: float, out: ControlOutput) -> PairSet:

@@ -13,6 +13,7 @@ from netswarm.config import Strategy, parse_scenario
 from netswarm.control.follower import FollowerController, attraction_mask
 from netswarm.geometry.paths import build_path
 from netswarm.protocol.neighbours import TableView
+from netswarm.protocol.roster import Roster
 from netswarm.radio.packets import NO_HOP
 
 RD, RC = 260.0, 300.0
@@ -204,7 +205,7 @@ def test_controller_refuses_a_leaderless_scenario():
 
 # ----------------------------------------------------------------------------------- beyond the paper
 def _variant(n: int, hop: list[int], tail: list[int] | None = None, stretch: list[float] | None = None,
-             **leader: Any) -> FollowerController:
+             roster: Roster | None = None, **leader: Any) -> FollowerController:
     scenario = parse_scenario({
         "swarm": {"n_robots": n},
         "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
@@ -213,7 +214,8 @@ def _variant(n: int, hop: list[int], tail: list[int] | None = None, stretch: lis
     })
     return FollowerController(scenario, build_path(scenario.path), 0, np.asarray(hop, dtype=np.int64),
                               tail=None if tail is None else np.asarray(tail, dtype=np.int64),
-                              stretch=None if stretch is None else np.asarray(stretch, dtype=float))
+                              stretch=None if stretch is None else np.asarray(stretch, dtype=float),
+                              roster=roster)
 
 
 def _leader_rows(k: int) -> tuple[list[list[float]], TableView]:
@@ -308,3 +310,55 @@ def test_rear_attraction_lets_a_follower_feel_the_robots_behind_it(weight: float
     out = _step(_variant(3, [0, 1, 2], rear_attraction=weight), believed,
                 _table([1], [2], [[-290.0, 0.0, 0.0]], [2]))
     assert bool(out.velocity[1, 0] < -0.1) is pulled
+
+
+def _roster(n: int, now_s: float, heard_s: list[float]) -> Roster:
+    """A roster in which the leader (0) last heard of member j at ``heard_s[j - 1]``."""
+    roster = Roster(n, leader=0, horizon_steps=4)
+    roster.heard_s[0, 1:] = heard_s
+    roster.t_s = now_s
+    return roster
+
+
+@pytest.mark.parametrize(("silent_s", "waits"), [(5.0, False), (12.0, True), (300.0, True), (320.0, False)])
+def test_a_rejoining_leader_waits_for_a_member_gone_silent_until_it_gives_it_up(silent_s: float, waits: bool):
+    # member_timeout_s 10 s, rejoin_wait_s 300 s: the leader waits for a member silent 10-310 s.
+    believed, view = _leader_rows(3)
+    now = 1000.0
+    roster = _roster(4, now, [now - 1.0, now - 1.0, now - silent_s])
+    out = _step(_variant(4, [0, 1, 1, 1], roster=roster, rejoin="roster"), believed, view)
+    free = _step(_variant(4, [0, 1, 1, 1]), believed, view).f_guidance[0]
+    np.testing.assert_allclose(out.f_guidance[0], 0.0 if waits else free)
+
+
+def test_a_lost_follower_with_a_roster_heads_for_the_leaders_last_known_position():
+    # Follower 1 hears nobody; its roster's fix of the leader is 1 km away along +y.
+    believed = [[5000.0, 3000.0, 0.0], [0.0, 0.0, 0.0]]
+    roster = Roster(2, leader=0, horizon_steps=4)
+    roster.leader_position[1] = [0.0, 1000.0, 0.0]
+    roster.leader_heard_s[1] = 10.0
+    roster.t_s = 20.0
+    alone = _table([], [], np.zeros((0, 3)), [])
+    ctrl = _variant(2, [0, NO_HOP], roster=roster, rejoin="roster")
+    speeds = [_step(ctrl, believed, alone).velocity[1] for _ in range(50)]
+    # Towards the fix, and no fading: as fast after 25 s lost as at once.
+    assert speeds[0][1] > 1.0 and abs(speeds[0][0]) < 1e-9
+    np.testing.assert_allclose(speeds[-1], speeds[0])
+    # Without a roster (the paper) it stands still.
+    still = _step(_variant(2, [0, NO_HOP]), believed, alone).velocity[1]
+    np.testing.assert_allclose(still, 0.0, atol=1e-12)
+
+
+def test_a_patient_depth_limit_gives_way_one_hop_after_holding_the_leader_still_that_long():
+    # wait_depth 5, depth 7: stopped. With 2 s of patience (4 rounds of 0.5 s) the limit becomes 6, and
+    # the leader moves on at half guidance; without patience it waits for ever.
+    believed, view = _leader_rows(3)
+    free = _step(_variant(4, [0, 1, 1, 1]), believed, view).f_guidance[0]
+    for patience, after in ((None, 0.0), (2.0, 0.5)):
+        ctrl = _variant(4, [0, 1, 1, 1], tail=[7, 1, 1, 1], leader_wait="depth", wait_depth=5,
+                        wait_depth_patience_s=patience)
+        shares = [float(np.linalg.norm(_step(ctrl, believed, view).f_guidance[0]) / np.linalg.norm(free))
+                  for _ in range(6)]
+        assert shares[:4] == [0.0] * 4
+        assert shares[-1] == pytest.approx(after)
+        assert ctrl.wait_depth == (5 if patience is None else 6)

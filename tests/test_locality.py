@@ -10,6 +10,7 @@ imports the modules that hold ground truth (the world state, the medium, the met
 from __future__ import annotations
 
 import ast
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,7 @@ from netswarm.control.motion import LeaderlessController
 from netswarm.geometry.paths import build_path
 from netswarm.protocol.hierarchy import HopIndexProtocol
 from netswarm.protocol.neighbours import TableView
+from netswarm.protocol.roster import Roster
 from netswarm.protocol.start import StartProtocol
 from netswarm.radio.packets import NO_HOP
 
@@ -159,6 +161,31 @@ def test_a_robots_hop_index_tail_and_stretch_depend_only_on_its_own_table(i, rul
         assert a.epoch[i] == b.epoch[i]
         assert a.tail[i] == b.tail[i]
         assert a.stretch_m[i] == b.stretch_m[i]
+
+
+@settings(max_examples=60)
+@given(i=st.integers(0, N - 1), first=tables(), rows=tables(), others=tables(),
+       believed=st.lists(point, min_size=N, max_size=N), fake=st.lists(point, min_size=N, max_size=N))
+def test_a_robots_roster_and_fix_of_the_leader_depend_only_on_its_own_table(i, first, rows, others, believed,
+                                                                         fake):
+    def heard(view: TableView, step: int) -> TableView:
+        # Rows sent at their hop index's time, from the previous round's advertised roster.
+        return replace(view, sent_at_s=view.hop_index.astype(float) + 1.0,
+                       advert_step=np.full(view.size, step, dtype=np.int64))
+
+    mine = np.array(believed, dtype=float)
+    theirs = np.array(fake, dtype=float)
+    theirs[i] = mine[i]
+    a, b = Roster(N, 0, horizon_steps=4), Roster(N, 0, horizon_steps=4)
+    # The same first round for both (what everyone advertised), then a round in which only robot i's
+    # rows are the same: robot i's roster and fix come out the same.
+    a.update(heard(_view(first), -1), 5.0, 1, mine)
+    b.update(heard(_view(first), -1), 5.0, 1, mine)
+    a.update(heard(_view(rows), 1), 10.0, 2, mine)
+    b.update(heard(_view(_mixed(rows, others, i)), 1), 10.0, 2, theirs)
+    np.testing.assert_array_equal(a.heard_s[i], b.heard_s[i])
+    assert a.leader_heard_s[i] == b.leader_heard_s[i]
+    np.testing.assert_array_equal(a.leader_position[i], b.leader_position[i])
 
 
 # Modules that hold or compute ground truth: a robot's code must not import them.

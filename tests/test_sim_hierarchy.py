@@ -98,3 +98,17 @@ def test_leaderless_run_reports_no_hierarchy():
     assert m.strategy == "leaderless" and m.leader_id == -1
     assert math.isnan(m.hop_correct_fraction) and math.isnan(m.hop_settle_s)
     assert m.hop_index_max == -1 and m.lost_leader_max == 0
+
+
+def test_a_rejoining_leader_waits_for_a_failed_member_as_long_as_its_rejoin_wait_then_goes_on():
+    # Robot 3 fails 60 s into travel. With rejoin the leader hears it go silent (10 s), waits 60 s more
+    # for it, then leads the others on: they arrive later by about the wait, and the run repeats itself.
+    fail = {"failures": [{"at_s": 60.0, "robots": [3]}]}
+    rejoin = {"strategy": "hierarchical", "rejoin": "roster", "member_timeout_s": 10.0, "rejoin_wait_s": 60.0}
+    plain = run(_scenario("hierarchical", faults=fail, run={"start": "oracle"}))
+    waits = run(_scenario("hierarchical", faults=fail, leader=rejoin, run={"start": "oracle"}))
+    again = run(_scenario("hierarchical", faults=fail, leader=rejoin, run={"start": "oracle"}))
+    assert plain.metrics.arrived_fraction == waits.metrics.arrived_fraction == 1.0  # of the live robots
+    delay = waits.metrics.travel_time_s - plain.metrics.travel_time_s
+    assert 40.0 < delay < 100.0, delay
+    assert waits.metrics.as_dict() == again.metrics.as_dict()

@@ -57,7 +57,9 @@ class LeaderConfig(_Frozen):
     topology force alone — linear between (``"none"``, the paper: guidance whatever it hears).
     ``"depth"`` does that and also slows the leader when the swarm behind it grows deeper in hops (the
     tails of protocol.hierarchy) than ``wait_depth`` (default: the first depth heard in travel, plus two),
-    to a stop two hops deeper. ``"stretch"`` paces the leader by the longest link in the hierarchy
+    to a stop two hops deeper; with ``wait_depth_patience_s``, a leader the depth has held still that
+    long accepts one hop more (a chain of robots Rd apart is an equilibrium that need never grow
+    shallower). ``"stretch"`` paces the leader by the longest link in the hierarchy
     behind it — each robot's distance to its nearest neighbour with a lower index, the longest of them
     flowing back to the leader in the HELLOs like the tails: full guidance below
     ``stretch_slow_fraction`` of radio.range_m, none from ``stretch_stop_fraction`` on, linear between,
@@ -67,7 +69,11 @@ class LeaderConfig(_Frozen):
     as a guidance force fading with time constant ``lost_heading_s`` (``"stop"``, the paper: it feels
     its neighbours' repulsion only and stands still). ``rear_attraction`` (hierarchical followers): the
     weight of the attraction from the neighbours eq. (7) leaves out — equal or higher hop index, the
-    robots behind — 0 in the paper.
+    robots behind — 0 in the paper. ``rejoin = "roster"``: every robot gossips who it has heard of and
+    where the leader was (protocol.roster); the leader waits while a member it once heard of has been
+    silent for more than ``member_timeout_s`` (for at most ``rejoin_wait_s`` more: then it goes on
+    without it), and a follower that has lost the hierarchy heads for the leader's last known position
+    (``"none"``, the paper: neither).
     """
 
     strategy: Strategy = Strategy.LEADERLESS
@@ -83,9 +89,13 @@ class LeaderConfig(_Frozen):
     stretch_stop_fraction: Annotated[Float, Field(gt=0.0, le=1.0)] = 0.99
     wait_depth: Annotated[Int, Field(ge=1, le=1_000_000)] | None = None
     wait_neighbours: Annotated[Int, Field(ge=2, le=1000)] = 3
+    wait_depth_patience_s: PositiveFloat | None = None
     lost_follower: Literal["stop", "heading"] = "stop"
     lost_heading_s: PositiveFloat = 30.0
     rear_attraction: Annotated[Float, Field(ge=0.0, le=1.0)] = 0.0
+    rejoin: Literal["none", "roster"] = "none"
+    member_timeout_s: PositiveFloat = 10.0
+    rejoin_wait_s: PositiveFloat = 300.0
 
     @model_validator(mode="after")
     def _stretch_band(self) -> LeaderConfig:

@@ -27,12 +27,13 @@ from numpy.typing import NDArray
 
 from netswarm.config import Scenario, Strategy
 from netswarm.control.adaptive import weights_from_ratio
-from netswarm.control.forces import resultant_force
+from netswarm.control.forces import guidance_force, resultant_force
 from netswarm.control.motion import (
     LeaderlessController,
 )
 from netswarm.geometry.paths import Path
 from netswarm.protocol.neighbours import TableView
+from netswarm.protocol.roster import Roster
 from netswarm.radio.packets import NO_HOP
 
 __all__ = ["FollowerController", "RoleController", "attraction_mask", "attraction_rows"]
@@ -119,7 +120,8 @@ class FollowerController(RoleController):
     """
 
     def __init__(self, scenario: Scenario, path: Path, leader: int, hop_index: IntArray,
-                 tail: IntArray | None = None, stretch: FloatArray | None = None) -> None:
+                 tail: IntArray | None = None, stretch: FloatArray | None = None,
+                 roster: Roster | None = None) -> None:
         if scenario.leader.strategy is Strategy.LEADERLESS:
             raise ValueError("FollowerController needs leader.strategy hierarchical or egalitarian")
         super().__init__(scenario, path, hop_index,
@@ -132,9 +134,13 @@ class FollowerController(RoleController):
         # The leader's own tail (protocol.hierarchy.tail_hops), updated in place by the protocol.
         self.tail = tail if tail is not None else np.full(self.n, NO_HOP, dtype=np.int64)
         self.wait_depth: int | None = lc.wait_depth
+        self._depth_waited_s = 0.0  # how long the depth limit has held the leader still (its patience)
         # The leader's stretch (protocol.hierarchy.tail_stretch), updated in place by the protocol.
         self.stretch = stretch if stretch is not None else np.zeros(self.n)
         self.lost_heading = lc.lost_follower == "heading"
+        # leader.rejoin = "roster": the gossiped roster and leader fixes (protocol.roster), updated in
+        # place by the protocol each round before the controller reads them.
+        self.roster = roster
         # Lost followers' memory (lost_follower = "heading"): last heading while on the hierarchy, and
         # how long each has been lost.
         self.heading = np.zeros((self.n, 3))
@@ -147,6 +153,11 @@ class FollowerController(RoleController):
         self.knows_path[leader] = True
 
     def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
+        if self.roster is not None and self.waiting_for().shape[0]:
+            # A member the leader has heard of has gone silent: wait for it, held by the topology force
+            # alone, while the lost ones head for where the leader was (_lost_guidance).
+            f_g[self.leader] = 0.0
+            return
         if self.leader_wait == "none":
             return
         if self.leader_wait == "stretch":
@@ -176,7 +187,18 @@ class FollowerController(RoleController):
             self.wait_depth = depth + WAIT_DEPTH_SPARE
         if self.wait_depth is not None and depth > self.wait_depth:
             # The swarm has stretched: slow down, and wait once it is two hops deeper than that.
-            return max(0.0, 1.0 - (depth - self.wait_depth) / 2.0)
+            share = max(0.0, 1.0 - (depth - self.wait_depth) / 2.0)
+            patience = self.cfg.leader.wait_depth_patience_s
+            if share == 0.0 and patience is not None:
+                # A chain of robots each Rd from the next is an equilibrium of eq. (7): it need never
+                # grow shallower, and a leader that waits for it waits for ever. After ``patience`` of
+                # waiting, accept one hop more.
+                self._depth_waited_s += self.cfg.motion.control_period_s
+                if self._depth_waited_s >= patience:
+                    self.wait_depth += 1
+                    self._depth_waited_s = 0.0
+            return share
+        self._depth_waited_s = 0.0
         return 1.0
 
     def _stretch_share(self, view: TableView) -> float:
@@ -189,9 +211,18 @@ class FollowerController(RoleController):
         lo, hi = lc.stretch_slow_fraction * rc, lc.stretch_stop_fraction * rc
         return min(1.0, max(0.0, (hi - float(self.stretch[self.leader])) / (hi - lo)))
 
+    def waiting_for(self) -> IntArray:
+        """The members the leader waits for (``leader.rejoin = "roster"``): heard of, then silent for more
+        than ``member_timeout_s`` but not yet ``rejoin_wait_s`` more. Empty without a roster."""
+        if self.roster is None:
+            return np.zeros(0, dtype=np.int64)
+        lc = self.cfg.leader
+        return self.roster.missing(self.leader, self.roster.t_s, timeout_s=lc.member_timeout_s,
+                                   wait_s=lc.rejoin_wait_s)
+
     def _lost_guidance(self, believed: FloatArray, view: TableView, f_g: FloatArray, f_rs: FloatArray,
                        f_t: FloatArray, travelling: BoolArray) -> None:
-        if not self.lost_heading:
+        if not (self.lost_heading or self.roster is not None):
             return
         # The hierarchy's gradient at each follower: towards the centroid of the rows that may attract it
         # (eq. (7)'s set: its lower-index neighbours). Lost: a travelling follower with no such row.
@@ -209,11 +240,23 @@ class FollowerController(RoleController):
             self.heading[rows] = toward[ok] / norm[ok][:, None]
         period = self.cfg.motion.control_period_s
         self.lost_s = np.where(lost, self.lost_s + period, 0.0)
+        cap = self.cfg.motion.guidance_cap_m or 100.0
+        if self.roster is not None:
+            # Rejoin: head for the leader's last known position (eq. (1) with that fix as the waypoint),
+            # where the leader waits for the missing; without a fix, the heading rule below.
+            fixed = lost & np.isfinite(self.roster.leader_heard_s)
+            home = np.flatnonzero(fixed)
+            if home.shape[0]:
+                f_g[home] = guidance_force(believed[home], self.roster.leader_position[home], cap)
+                beta_g, beta_t = weights_from_ratio(self.beta_ratio[home])
+                f_rs[home] = resultant_force(f_g[home], f_t[home], beta_g, beta_t)
+            lost = lost & ~fixed
+            if not self.lost_heading:
+                return
         idx = np.flatnonzero(lost & (np.abs(self.heading).sum(axis=1) > 0.0))
         if idx.shape[0] == 0:
             return
         # Keep going the way the hierarchy last pointed, fading: a guidance force of eq. (1)'s cap.
-        cap = self.cfg.motion.guidance_cap_m or 100.0
         fade = np.exp(-self.lost_s[idx] / self.cfg.leader.lost_heading_s)
         f_g[idx] = self.heading[idx] * (cap * fade)[:, None]
         beta_g, beta_t = weights_from_ratio(self.beta_ratio[idx])

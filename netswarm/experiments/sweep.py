@@ -99,6 +99,9 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("radio.hello_fields", [], ()),
     # The physical layer (issue #17), added after every store so far: the paper's disc.
     ("radio.phy", {"kind": "range"}, ()),
+    # Rejoin over a gossiped roster (issue #13), added after the robust-leader store.
+    ("leader.rejoin", "none", ("leader.member_timeout_s", "leader.rejoin_wait_s")),
+    ("leader.wait_depth_patience_s", None, ()),
 )
 
 
