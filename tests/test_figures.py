@@ -110,6 +110,8 @@ def test_figures_without_results_is_a_one_line_error_and_exit_2(tmp_path: Path, 
      "leader, robust"),
     ({"leader.strategy": "hierarchical", "leader.lost_follower": "heading", "leader.leader_wait": "stretch"},
      "leader, robust (stretch)"),
+    ({"leader.strategy": "hierarchical", "leader.lost_follower": "heading", "leader.leader_wait": "stretch",
+      "leader.rejoin": "roster"}, "leader, robust (stretch) + rejoin"),
     ({"leader.strategy": "leaderless"}, "leaderless"),
 ])
 def test_each_robust_leader_pacing_is_its_own_case_in_the_loss_figures(params: dict[str, Any], case: str):

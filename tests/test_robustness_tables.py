@@ -41,18 +41,23 @@ def test_channels_are_named_by_their_loss_model():
 
 
 def test_the_leader_table_counts_runs_that_lost_no_member_and_stayed_connected():
-    def lead(estimate: str, loss: int, connected: float, wait: str = "depth") -> dict[str, Any]:
-        return _row({"path.kind": "line", "motion.neighbour_estimate": estimate, "leader.leader_wait": wait},
+    def lead(estimate: str, loss: int, connected: float, wait: str = "depth",
+             rejoin: str = "none") -> dict[str, Any]:
+        return _row({"path.kind": "line", "motion.neighbour_estimate": estimate, "leader.leader_wait": wait,
+                     "leader.rejoin": rejoin},
                     member_loss=loss, connected_fraction=connected, ever_split=connected < 1.0,
                     arrived_fraction=1.0 if loss == 0 else 0.5, travel_time_s=1000.0)
 
     rows = [lead("dead_reckoning", 0, 1.0), lead("dead_reckoning", 0, 0.995),
             lead("last_heard", 3, 0.05, "none"),
-            lead("dead_reckoning", 0, 1.0, "stretch")]
+            lead("dead_reckoning", 0, 1.0, "stretch"), lead("dead_reckoning", 1, 0.995, "stretch", "roster")]
     table = robustness.leader(rows)
     robust = next(line for line in table.splitlines() if "| robust, depth-paced |" in line)
     stretch = next(line for line in table.splitlines() if "| robust, stretch-paced |" in line)
     assert [c.strip() for c in stretch.split("|")[4:6]] == ["1", "1"]
     paper = next(line for line in table.splitlines() if "| paper |" in line)
-    assert [c.strip() for c in robust.split("|")[4:9]] == ["2", "2", "0.9975 ± 0.0318", "2", "1"]
+    assert [c.strip() for c in robust.split("|")[4:10]] == ["2", "2", "0.9975 ± 0.0318", "2", "2", "1"]
+    rejoin = next(line for line in table.splitlines() if "| robust, stretch-paced + rejoin |" in line)
+    # Connected in 99.5 % of steps but one robot lost: the run does not hold.
+    assert [c.strip() for c in rejoin.split("|")[5:9]] == ["0", "0.9950", "1", "0"]
     assert [c.strip() for c in paper.split("|")[4:7]] == ["1", "0", "0.0500"]

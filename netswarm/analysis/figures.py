@@ -57,7 +57,8 @@ LOSS_METRICS: tuple[tuple[str, str, Callable[[Row], Any]], ...] = (
 )
 
 
-CASES = ("leaderless", "leader", "leader, robust", "leader, robust (stretch)", "obstacle")
+CASES = ("leaderless", "leader", "leader, robust", "leader, robust (stretch)",
+         "leader, robust + rejoin + patience", "leader, robust (stretch) + rejoin", "obstacle")
 
 
 def _loss_p(r: Row) -> float:
@@ -94,7 +95,8 @@ def loss_figure(studies: Sequence[tuple[str, list[Row], Callable[[Row], float]]]
     styles = ("-", "--", ":")
     colours = {"leaderless": "tab:blue", "leader": "tab:orange", "obstacle": "tab:green",
                "leader + obstacle": "tab:red", "leader, robust": "tab:purple",
-               "leader, robust (stretch)": "tab:brown"}
+               "leader, robust (stretch)": "tab:brown", "leader, robust + rejoin + patience": "tab:pink",
+               "leader, robust (stretch) + rejoin": "tab:olive"}
     table: list[list[Any]] = []
     for k, (label, rows, xfn) in enumerate(studies):
         xs = sorted({xfn(r) for r in rows})

@@ -97,19 +97,28 @@ def _variant(r: Row) -> str:
         return str(_p(r, "variant"))
     if _p(r, "motion.neighbour_estimate") != "dead_reckoning":
         return "paper"
-    return f"robust, {_p(r, 'leader.leader_wait', 'none')}-paced"
+    rejoin = " + rejoin" if _p(r, "leader.rejoin", "none") == "roster" else ""
+    patience = " + patience" if _p(r, "leader.wait_depth_patience_s") is not None else ""
+    return f"robust, {_p(r, 'leader.leader_wait', 'none')}-paced{rejoin}{patience}"
+
+
+def _holds(r: Row) -> bool:
+    """The issue's target for one run: nobody lost at the end, and connected in at least 99 % of steps."""
+    return (r["member_loss"] or 0) == 0 and (r["connected_fraction"] or 0.0) >= 0.99
 
 
 def leader(rows: list[Row]) -> str:
     """The leader case under loss, the paper's rules beside the robust variant on the same seeds."""
     out = ["| path | channel | rules | runs | no member loss | connected (mean of steps) | runs connected "
-           ">= 99 % | ever split | all arrived | T (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+           ">= 99 % | holds (both) | ever split | all arrived | T (s) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     cells = rows_by(rows, lambda r: _p(r, "path.kind"), _loss, _variant)
     for (path, ch, var), rs in sorted(cells.items()):
         out.append(
             f"| {path} | {ch} | {var} | {len(rs)} | {_count(rs, lambda r: (r['member_loss'] or 0) == 0)} | "
             f"{mean_ci(r['connected_fraction'] for r in rs).fmt(4)} | "
             f"{_count(rs, lambda r: (r['connected_fraction'] or 0.0) >= 0.99)} | "
+            f"{_count(rs, _holds)} | "
             f"{_count(rs, lambda r: bool(r['ever_split']))} | "
             f"{_count(rs, lambda r: r['arrived_fraction'] == 1.0)} | "
             f"{mean_ci(r['travel_time_s'] for r in rs).fmt(1)} |")

@@ -149,13 +149,17 @@ def p(row: Row, key: str, default: Any = None) -> Any:
 def case_of(row: Row) -> str:
     """Message-loss sweeps: "leaderless", "leader" (hierarchical, the paper's rules), "leader, robust"
     (the robust variant of docs/message-loss.md, depth-paced), "leader, robust (stretch)" (the same,
-    stretch-paced) or "obstacle" (leaderless + obstacle)."""
+    stretch-paced), either with " + rejoin" (``leader.rejoin = "roster"``) and " + patience"
+    (``leader.wait_depth_patience_s``), or "obstacle" (leaderless + obstacle)."""
     strategy = row.get("strategy") or p(row, "leader.strategy", "leaderless")
     has_obstacle = not math.isnan(row.get("obstacle_clearance_min_m") or math.nan) or bool(
         p(row, "obstacles.shapes", None))
     if strategy == "hierarchical":
         if p(row, "leader.lost_follower", "stop") == "heading":
             stretch = p(row, "leader.leader_wait") == "stretch"
-            return "leader, robust (stretch)" if stretch else "leader, robust"
+            rejoin = " + rejoin" if p(row, "leader.rejoin", "none") == "roster" else ""
+            if p(row, "leader.wait_depth_patience_s") is not None:
+                rejoin += " + patience"
+            return ("leader, robust (stretch)" if stretch else "leader, robust") + rejoin
         return "leader + obstacle" if has_obstacle else "leader"
     return "obstacle" if has_obstacle else "leaderless"
