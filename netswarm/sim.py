@@ -38,7 +38,7 @@ from netswarm.build import (
 from netswarm.config import NeighbourEstimate, Scenario, ScenarioError
 from netswarm.control.avoidance import BoundaryEvent
 from netswarm.control.contract import Controller
-from netswarm.control.follower import RoleController
+from netswarm.control.follower import FollowerController, RoleController
 from netswarm.control.motion import ControlOutput, LeaderlessController
 from netswarm.geometry.paths import build_path
 from netswarm.metrics import RunMetrics
@@ -90,6 +90,7 @@ class SwarmRun:
         self.leader = roles.leader
         self.hierarchy = roles.hierarchy
         self.roster = roles.roster
+        self._waited_for: set[int] = set()  # the members the leader waits for (leader.rejoin)
         self.avoid = roles.avoid
         self.election = roles.election
         self.role, self.hop, self.leader_seq = roles.role, roles.hop, roles.leader_seq
@@ -184,6 +185,23 @@ class SwarmRun:
         self.rec.on_run_event(t_s, kind, data)
         if kind not in ("release", "yield") or data.get("was_leader"):
             self.protocol_events.append((t_s, kind, data))
+
+    def _note_waits(self, now: float) -> None:
+        """Rejoin's events (leader.rejoin): a member the travelling leader starts to wait for
+        (``member_silent``), and how each wait ends — heard of again (``member_back``) or given up after
+        ``rejoin_wait_s`` (``member_given_up``)."""
+        ctrl, roster = self.controller, self.roster
+        assert isinstance(ctrl, FollowerController) and roster is not None
+        if not self.started[self.leader]:
+            return
+        waiting = set(ctrl.waiting_for().tolist())
+        for r in sorted(waiting - self._waited_for):
+            self._event(now, "member_silent", {"robot": r, "leader": self.leader})
+        for r in sorted(self._waited_for - waiting):
+            back = now - roster.heard_s[self.leader, r] <= self.sc.leader.member_timeout_s
+            self._event(now, "member_back" if back else "member_given_up",
+                        {"robot": r, "leader": self.leader})
+        self._waited_for = waiting
 
     def travel_clock_s(self) -> float:
         """Seconds since the travel clock started (NaN before): the time base of injected faults."""
@@ -369,6 +387,7 @@ class SwarmRun:
         if self.roster is not None:
             # The gossip merges what the HELLOs carried (positions as heard, not dead-reckoned).
             self.roster.update(view, now, self._step_count, believed)
+            self._note_waits(now)
         return self._elect(now, view, believed) if self.avoid is not None else None
 
     def _actuate(self, now: float, out: ControlOutput) -> PairSet:

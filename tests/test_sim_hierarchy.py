@@ -112,3 +112,8 @@ def test_a_rejoining_leader_waits_for_a_failed_member_as_long_as_its_rejoin_wait
     delay = waits.metrics.travel_time_s - plain.metrics.travel_time_s
     assert 40.0 < delay < 100.0, delay
     assert waits.metrics.as_dict() == again.metrics.as_dict()
+    # The wait is in the run's events: robot 3 went silent, and was given up a rejoin_wait_s later.
+    rejoin = [(t, kind, data["robot"]) for t, kind, data in waits.events if kind.startswith("member_")]
+    assert [(kind, robot) for _, kind, robot in rejoin] == [("member_silent", 3), ("member_given_up", 3)]
+    assert rejoin[1][0] - rejoin[0][0] == pytest.approx(60.0, abs=1.0)
+    assert not [e for e in plain.events if e[1].startswith("member_")]
