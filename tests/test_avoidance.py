@@ -21,6 +21,7 @@ from netswarm.control.avoidance import (
     boundary_step,
     cancel_inward,
     project_to_free_cone,
+    way_blocked,
 )
 from netswarm.geometry.obstacles import Box, Cylinder, Obstacles, Sphere
 
@@ -384,3 +385,33 @@ def test_3d_walk_round_an_unbounded_cylinder_stays_horizontal_and_comes_back():
     assert low - 1.0 <= track[:, 2].min() and track[:, 2].max() <= high + 1.0
     assert idx == 3 and np.linalg.norm(track[-1] - waypoints[-1]) <= STEP_M
     assert obs.nearest(track).distance_m.min() > 240.0
+
+
+# ------------------------------------------------------------------------------ local sensing
+@pytest.mark.parametrize(("start_x", "whole", "local"), [(1400.0, True, False), (1550.0, True, True),
+                                                         (2400.0, False, False)])
+def test_local_sensing_sees_the_way_ahead_only_as_far_as_its_reach(start_x: float, whole: bool, local: bool):
+    # The circle's near side is at x = 1700; the sensor reaches 260 m. From 1400 m the wall is 300 m
+    # ahead: known to the whole-shape rule, unseen locally; from 1550 m it is in reach either way; from
+    # 2400 m (past it) the way to 5000 m is clear either way.
+    shape = CIRCLE.shapes[0]
+    start, goal = np.array([start_x, 0.0, 0.0]), LINE[1]
+    assert way_blocked(shape, start, goal, 260.0, False) is whole
+    assert way_blocked(shape, start, goal, 260.0, False, sensing_range_m=260.0) is local
+
+
+def test_local_sensing_judges_a_waypoint_by_its_standoff_only_within_reach():
+    # A waypoint 100 m from the circle's wall (inside the 260 m standoff), straight ahead of a robot on
+    # the far side: seen from 200 m, unseen from 600 m.
+    shape = CIRCLE.shapes[0]
+    goal = np.array([2400.0, 0.0, 0.0])
+    for start_x, local in ((2600.0, True), (3000.0, False)):
+        start = np.array([start_x, 0.0, 0.0])
+        assert way_blocked(shape, start, goal, 260.0, False)
+        assert way_blocked(shape, start, goal, 260.0, False, sensing_range_m=260.0) is local
+
+
+def test_local_sensing_is_off_by_default_and_set_from_the_detection_range():
+    assert BoundaryParams.from_config(ObstaclesConfig()).sensing_range_m is None
+    local = BoundaryParams.from_config(ObstaclesConfig(sensing="local", detection_range_m=200.0))
+    assert local.sensing_range_m == 200.0

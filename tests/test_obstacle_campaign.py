@@ -75,6 +75,16 @@ def test_on_random_layouts_every_robot_arrives_none_enters_and_none_is_lost(inde
     assert succeeded(rec)
 
 
+@settings(max_examples=4)
+@given(index=st.integers(0, 10**6), strategy=st.sampled_from(["leaderless", "hierarchical_robust"]))
+def test_with_local_sensing_on_random_layouts_every_robot_arrives_none_enters_and_none_is_lost(index, strategy):
+    lay = layout(13, index, SMALL)
+    scenario = scenario_for(lay, strategy, SMALL, sensing="local")
+    assert scenario["obstacles"]["sensing"] == "local"
+    rec = run_one(scenario, lay["seed"])
+    assert succeeded(rec), lay
+
+
 @pytest.mark.parametrize(("leader", "whole"), [
     ({"leader_attraction": "lower"}, False),
     ({"leader_attraction": "lower", "leader_wait": "stretch"}, True),

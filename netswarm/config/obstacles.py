@@ -145,6 +145,20 @@ class WalkerTopology(StrEnum):
     FULL = "full"
 
 
+class Sensing(StrEnum):
+    """What a robot's obstacle sensor tells the walk (control.avoidance; docs/paper-notes.md, "Obstacles").
+
+    ``shape`` (default, the paper's unstated assumption): once any part of an obstacle is within D, the
+    robot knows its whole shape — the walker's tests (is the way to P_{i+1} blocked, is the way on from a
+    candidate V clear, is a waypoint inside) query it up to the waypoint, however far beyond D.
+    ``local``: what a range sensor of reach D returns — those tests see the obstacle only within D of
+    the robot: the way up to D, a waypoint only if it is within D; beyond, nothing is known to be there.
+    """
+
+    SHAPE = "shape"
+    LOCAL = "local"
+
+
 class ObstaclesConfig(_Frozen):
     """Obstacles and the avoidance behaviour of Table IV.
 
@@ -153,7 +167,7 @@ class ObstaclesConfig(_Frozen):
     radius R_obs + D of eq. (11)). ``rejoin_tolerance_m``: how close the leader's step must come to the
     path to count as reaching V. ``loop_radius_m`` (default 0.1 standoff): how close to U counts as
     coming back to U. ``follow_plane``: see :class:`FollowPlane`. ``walker_topology``: see
-    :class:`WalkerTopology`. ``release_after_m`` and
+    :class:`WalkerTopology`; ``sensing``: see :class:`Sensing`. ``release_after_m`` and
     ``election_lease_s`` tune the temporary-leader election of leaderless swarms.
     """
 
@@ -166,6 +180,7 @@ class ObstaclesConfig(_Frozen):
     loop_radius_m: PositiveFloat | None = None
     follow_plane: FollowPlane = FollowPlane.NORMAL
     walker_topology: WalkerTopology = WalkerTopology.BOUNDED
+    sensing: Sensing = Sensing.SHAPE
     # Leaderless swarms (Algorithm 4.3): the temporary leader releases its election once it has travelled
     # release_after_m past V (it cannot see when the last robot is round); followers give up an election
     # whose leader's heartbeat has not advanced for election_lease_s (protocol.election).

@@ -39,7 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.config.obstacles import FollowPlane, HandRule, ObstaclesConfig, RejoinRule
+from netswarm.config.obstacles import FollowPlane, HandRule, ObstaclesConfig, RejoinRule, Sensing
 from netswarm.geometry.obstacles import Cylinder, Obstacles, Shape, segment_entry
 
 __all__ = [
@@ -56,6 +56,7 @@ __all__ = [
     "boundary_step",
     "cancel_inward",
     "project_to_free_cone",
+    "way_blocked",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -172,13 +173,17 @@ class BoundaryParams:
     loop_radius_m: float | None
     horizontal: bool
     planar: bool = False
+    # obstacles.sensing = "local": the walker's tests see the obstacle only within this range of the
+    # robot (a range sensor's reach, D); None: its whole shape (the standing assumption).
+    sensing_range_m: float | None = None
 
     @classmethod
     def from_config(cls, cfg: ObstaclesConfig, dimensions: int = 3) -> BoundaryParams:
         return cls(cfg.detection_range_m, cfg.standoff_m, cfg.hand_rule, cfg.rejoin,
                    cfg.rejoin_tolerance_m, cfg.loop_radius_m,
                    horizontal=dimensions == 2 or cfg.follow_plane is FollowPlane.HORIZONTAL,
-                   planar=dimensions == 2)
+                   planar=dimensions == 2,
+                   sensing_range_m=cfg.detection_range_m if cfg.sensing is Sensing.LOCAL else None)
 
     @property
     def standoff(self) -> float:
@@ -227,6 +232,8 @@ class Following:
     loop_tangent: FloatArray
     first_target: int
     first_progress_m: float
+    # Local sensing, 3-D: how often the walk has come back to U with ``target`` out of the sensor's reach.
+    unseen_loops: int = 0
     mode: ClassVar[FollowMode] = FollowMode.FOLLOWING
 
 
@@ -327,13 +334,35 @@ def _segments_closest(p0: FloatArray, p1: FloatArray, q0: FloatArray,
     return np.sqrt(np.einsum("ij,ij->i", gap, gap)), t
 
 
-def _blocked(shape: Shape, start: FloatArray, goal: FloatArray, standoff_m: float, final: bool) -> bool:
+def way_blocked(shape: Shape, start: FloatArray, goal: FloatArray, standoff_m: float, final: bool,
+             sensing_range_m: float | None = None) -> bool:
     """The way from ``start`` to waypoint ``goal`` runs into the obstacle, or ends closer to it than the
     walk's standoff — a waypoint the leader cannot reach while keeping its hand on the wall. The
-    destination (``final``) only counts when the way runs into the obstacle itself."""
-    if not np.isnan(segment_entry(shape, start, goal)[0]):
+    destination (``final``) only counts when the way runs into the obstacle itself.
+
+    With ``sensing_range_m`` (local sensing; ``start`` is where the robot is, or a point it is passing)
+    only what lies within that range is seen: the way up to it, and the waypoint only if it is that
+    near; an obstacle beyond is not known to be there."""
+    end = goal
+    if sensing_range_m is not None:
+        span = float(np.linalg.norm(goal - start))
+        if span > sensing_range_m:
+            end = start + (goal - start) * (sensing_range_m / span)
+    if not np.isnan(segment_entry(shape, start, end)[0]):
         return True
-    return not final and float(shape.query(goal)[0][0]) < standoff_m
+    if final or end is not goal:
+        return False
+    return float(shape.query(goal)[0][0]) < standoff_m
+
+
+def _clearance(shape: Shape, points: FloatArray, origin: FloatArray, params: BoundaryParams) -> FloatArray:
+    """Each point's distance to the obstacle as the robot at ``origin`` can know it: the true distance,
+    or — under local sensing — infinity for a point beyond its sensing range (nothing seen there)."""
+    dist = shape.query(points)[0]
+    if params.sensing_range_m is None:
+        return dist
+    far = np.linalg.norm(points - origin, axis=1) > params.sensing_range_m
+    return np.where(far, np.inf, dist)
 
 
 def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: Obstacles,
@@ -346,7 +375,7 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
         d_k, n_k = float(dist[0, k]), normal[0, k]
         if d_k > params.detection_range_m:
             break
-        if not _blocked(obstacles.shapes[k], pos, goal, params.standoff, final):
+        if not way_blocked(obstacles.shapes[k], pos, goal, params.standoff, final, params.sensing_range_m):
             continue
         anchor = waypoints[next_index - 1]
         s = _unit(goal - anchor)
@@ -383,7 +412,7 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
         # Later segments up to the first waypoint the walk can reach (the ones the skip rule would
         # reach one loop at a time), and one more: the walk, a little outside the standoff, may cross
         # the path just beyond that waypoint.
-        dist = shape.query(waypoints[st.target:])[0]
+        dist = _clearance(shape, waypoints[st.target:], pos, params)
         reachable = np.flatnonzero(dist >= params.standoff)
         first = st.target + (int(reachable[0]) if reachable.size else last - st.target)
         ends_idx = list(range(st.target, min(first + 1, last) + 1))
@@ -398,14 +427,14 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
         if gap[c] > tol or progress[c] <= st.hit_progress_m + tol:
             continue
         v = starts[c] + t[c] * (ends[c] - starts[c])
-        if not _blocked(shape, v, ends[c], params.standoff, ends_idx[c] == last):
+        if not way_blocked(shape, v, ends[c], params.standoff, ends_idx[c] == last, params.sensing_range_m):
             return ends_idx[c], v
     if params.planar:
         return None
     if params.rejoin is RejoinRule.PATH and st.target != st.first_target:
         # 3-D after a skip: the legs from the hit on, not P_i P_{i+2} — a line that cuts the corner of a
         # path bending at a waypoint inside the obstacle may pass nowhere near the walk.
-        ends_idx = _path_candidates(shape, waypoints, st.first_target, params)
+        ends_idx = _path_candidates(shape, waypoints, st.first_target, params, pos)
         ends = waypoints[ends_idx]
         starts = np.vstack([st.anchor[None], waypoints[ends_idx[:-1]]])
         lengths = np.linalg.norm(ends - starts, axis=1)
@@ -414,17 +443,20 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
     return _crossing_point(st, pos, shape, starts, ends, cum, lengths, np.array(ends_idx), last, params)
 
 
-def _first_reachable(shape: Shape, waypoints: FloatArray, target: int, params: BoundaryParams) -> int:
-    """The first waypoint from ``target`` on at least the standoff from the obstacle (else the last)."""
+def _first_reachable(shape: Shape, waypoints: FloatArray, target: int, params: BoundaryParams,
+                     origin: FloatArray) -> int:
+    """The first waypoint from ``target`` on at least the standoff from the obstacle (else the last), as
+    the robot at ``origin`` knows it (:func:`_clearance`)."""
     last = waypoints.shape[0] - 1
-    dist = shape.query(waypoints[target:])[0]
+    dist = _clearance(shape, waypoints[target:], origin, params)
     reachable = np.flatnonzero(dist >= params.standoff)
     return target + (int(reachable[0]) if reachable.size else last - target)
 
 
-def _path_candidates(shape: Shape, waypoints: FloatArray, target: int, params: BoundaryParams) -> list[int]:
+def _path_candidates(shape: Shape, waypoints: FloatArray, target: int, params: BoundaryParams,
+                     origin: FloatArray) -> list[int]:
     """The path rule's ends of the legs where V may lie: up to the first reachable waypoint, and one more."""
-    first = _first_reachable(shape, waypoints, target, params)
+    first = _first_reachable(shape, waypoints, target, params, origin)
     return list(range(target, min(first + 1, waypoints.shape[0] - 1) + 1))
 
 
@@ -466,8 +498,8 @@ def _crossing_point(st: Following, pos: FloatArray, shape: Shape, starts: FloatA
         if float(np.linalg.norm(q - v)) > reach or progress <= st.hit_progress_m + params.rejoin_tolerance_m:
             continue
         final = int(ends_idx[c]) == last
-        if _blocked(shape, v, ends[c], params.standoff, final) or \
-                _blocked(shape, q, ends[c], params.standoff, final):
+        if way_blocked(shape, v, ends[c], params.standoff, final, params.sensing_range_m) or \
+                way_blocked(shape, q, ends[c], params.standoff, final, params.sensing_range_m):
             continue
         found.append((progress, int(ends_idx[c]), v))
     if not found:
@@ -520,6 +552,7 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
     shape = obstacles.shapes[state.obstacle]
     target, progress, left = state.target, state.hit_progress_m, state.left_hit
     u, back = state.hit_point, state.loop_point
+    unseen_loops = state.unseen_loops
     if not left:
         left = float(np.linalg.norm(pos - back)) > params.loop_radius
     elif _back_at_u(state, pos, params):
@@ -529,13 +562,20 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         # standoff from the obstacle (issue #13: waypoints 1.8 km away were skipped). It only means V was
         # missed; walk round again.
         left = False
-        if not params.planar and not _blocked(shape, wp[target], wp[target], params.standoff,
-                                              target == wp.shape[0] - 1):
+        # Local sensing: a waypoint beyond the sensor's reach is not known to be blocked, so the first
+        # time back it counts as clear (V was missed: walk round again); the second time, the walk is
+        # taken for the proof it is in 2-D (a waypoint inside a large obstacle is never in reach).
+        unseen = params.sensing_range_m is not None and \
+            float(np.linalg.norm(wp[target] - pos)) > params.sensing_range_m
+        if not params.planar and ((unseen and unseen_loops == 0) or (not unseen and not way_blocked(
+                shape, wp[target], wp[target], params.standoff, target == wp.shape[0] - 1))):
             event = BoundaryEvent.LOOP
+            unseen_loops += int(unseen)
         elif target < wp.shape[0] - 1:
             target += 1
             progress = _progress_on(state.anchor, wp[target], u)
             event = BoundaryEvent.SKIP
+            unseen_loops = 0
         else:
             event = BoundaryEvent.UNREACHABLE
     dist, normal = shape.query(pos)
@@ -548,11 +588,11 @@ def boundary_step(state: BoundaryState, position: FloatArray, waypoints: FloatAr
         if params.rejoin is RejoinRule.SEGMENT:
             start, end = state.anchor, wp[target]
         else:
-            f = _first_reachable(shape, wp, target, params)
+            f = _first_reachable(shape, wp, target, params, pos)
             start, end = (state.anchor if f == state.first_target else wp[f - 1]), wp[f]
         plane, origin = _plane_normal(_unit(end - start), normal[0]), start.copy()
     state = replace(state, plane_normal=plane, plane_origin=origin)
     heading = _follow_direction(state, pos, float(dist[0]), normal[0], params.standoff)
     st = replace(state, target=target, hit_progress_m=progress, left_hit=left, previous=pos.copy(),
-                 heading=heading)
+                 heading=heading, unseen_loops=unseen_loops)
     return BoundaryStep(st, heading, target, event, None if event is None else pos.copy())

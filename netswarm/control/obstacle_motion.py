@@ -36,10 +36,11 @@ from netswarm.control.avoidance import (
     Following,
     apply_support_force,
     boundary_step,
+    way_blocked,
 )
 from netswarm.control.forces import resultant_force, velocity_from_force
 from netswarm.control.motion import ControlOutput, LeaderlessController
-from netswarm.geometry.obstacles import Obstacles, segment_entry
+from netswarm.geometry.obstacles import Obstacles
 from netswarm.geometry.paths import Path
 
 __all__ = ["WALK_FLOOR", "ObstacleMotion", "WalkEvent"]
@@ -104,12 +105,10 @@ class ObstacleMotion:
             if self.led_round[i, k]:
                 continue  # it has been led round this obstacle already: no new election for it
             shape, goal = self.obstacles.shapes[k], wp[next_waypoint[i]]
-            blocked = not np.isnan(segment_entry(shape, believed[i], goal)[0])
-            if not blocked and next_waypoint[i] != last:
-                # A waypoint within the standoff is as blocked as one behind the wall: the support
-                # force would hold the robot at D from it for ever.
-                blocked = float(shape.query(goal)[0][0]) < self.params.standoff
-            out[i] = blocked
+            # A waypoint within the standoff is as blocked as one behind the wall: the support force
+            # would hold the robot at D from it for ever (under local sensing: only what is in reach).
+            out[i] = way_blocked(shape, believed[i], goal, self.params.standoff, next_waypoint[i] == last,
+                              self.params.sensing_range_m)
         return out
 
     def note_led(self, believed: FloatArray, in_election: BoolArray) -> None:

@@ -55,7 +55,7 @@ import numpy as np
 from pydantic import TypeAdapter
 
 from netswarm.config import ScenarioError, parse_scenario
-from netswarm.config.obstacles import ObstacleConfig
+from netswarm.config.obstacles import ObstacleConfig, Sensing
 from netswarm.experiments.command import OTHER_CODE, other_code_keys
 from netswarm.experiments.runner import execute, result_record
 from netswarm.experiments.store import Store, StoreError, results
@@ -207,8 +207,10 @@ def layout(campaign_seed: int, index: int, space: LayoutSpace = SPACE) -> dict[s
     raise RuntimeError(f"layout {index}: no valid draw in 1000 tries")  # the ranges are wrong
 
 
-def scenario_for(lay: Mapping[str, Any], strategy: str, space: LayoutSpace = SPACE) -> dict[str, Any]:
-    """The scenario (a plain dict for :func:`netswarm.config.parse_scenario`) of a layout and strategy."""
+def scenario_for(lay: Mapping[str, Any], strategy: str, space: LayoutSpace = SPACE,
+                 sensing: str = "shape") -> dict[str, Any]:
+    """The scenario (a plain dict for :func:`netswarm.config.parse_scenario`) of a layout and strategy;
+    ``sensing`` is ``obstacles.sensing``."""
     leader: dict[str, Any] = {"strategy": "leaderless" if strategy == "leaderless" else "hierarchical"}
     if strategy != "leaderless":
         leader["hop_rule"] = "robust"
@@ -221,7 +223,8 @@ def scenario_for(lay: Mapping[str, Any], strategy: str, space: LayoutSpace = SPA
         "path": {"kind": "polyline", "waypoints": lay["waypoints"]},
         "leader": leader,
         "run": {"max_time_s": float(lay["max_time_s"])},
-        "obstacles": {"detection_range_m": space.detection_range_m, "shapes": [dict(lay["shape"])]},
+        "obstacles": {"detection_range_m": space.detection_range_m, "shapes": [dict(lay["shape"])],
+                      **({"sensing": sensing} if sensing != "shape" else {})},
     }
 
 
@@ -244,8 +247,8 @@ def run_one(scenario: Mapping[str, Any], seed: int) -> dict[str, Any]:
 
 
 def _spec(campaign_seed: int, index: int, strategy: str, lay: Mapping[str, Any],
-          space: LayoutSpace) -> RunSpec:
-    scenario = scenario_for(lay, strategy, space)
+          space: LayoutSpace, sensing: str = "shape") -> RunSpec:
+    scenario = scenario_for(lay, strategy, space, sensing)
     overrides = {"layout": index, "campaign_seed": campaign_seed, "strategy": strategy,
                  "dimensions": lay["dimensions"], "shape": lay["shape"], "n_robots": lay["n_robots"]}
     return RunSpec(sweep=CAMPAIGN, point_index=index, point_id=f"{strategy}/{index}", overrides=overrides,
@@ -347,6 +350,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--campaign-seed", type=int, default=13)
     r.add_argument("--n-robots", type=int, nargs=2, default=list(SPACE.n_robots), metavar=("MIN", "MAX"))
     r.add_argument("--strategies", nargs="+", choices=STRATEGIES, default=list(STRATEGIES))
+    r.add_argument("--sensing", choices=[s.value for s in Sensing], default="shape",
+                   help="obstacles.sensing of every run (default: shape; use a store of its own)")
     r.add_argument("--store", type=Path, default=Path("out/obstacle_campaign.sqlite"))
     r.add_argument("--workers", type=int, default=1, help="local Dask workers (default 1)")
     r.add_argument("--other-code", choices=OTHER_CODE, default="refuse",
@@ -364,7 +369,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{args.doc}: {len(rows)} runs reported")
         return 0
     space = LayoutSpace(n_robots=(args.n_robots[0], args.n_robots[1]))
-    specs = [_spec(args.campaign_seed, index, strategy, lay, space)
+    specs = [_spec(args.campaign_seed, index, strategy, lay, space, args.sensing)
              for index in range(args.first, args.first + args.layouts)
              for lay in (layout(args.campaign_seed, index, space),) for strategy in args.strategies]
     try:

@@ -102,6 +102,8 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     # Rejoin over a gossiped roster (issue #13), added after the robust-leader store.
     ("leader.rejoin", "none", ("leader.member_timeout_s", "leader.rejoin_wait_s")),
     ("leader.wait_depth_patience_s", None, ()),
+    # Local obstacle sensing (issue #13), added after the obstacle campaign: the whole-shape default.
+    ("obstacles.sensing", "shape", ()),
 )
 
 
