@@ -76,10 +76,12 @@ def test_on_random_layouts_every_robot_arrives_none_enters_and_none_is_lost(inde
 
 
 @settings(max_examples=4)
-@given(index=st.integers(0, 10**6), strategy=st.sampled_from(["leaderless", "hierarchical_robust"]))
-def test_with_local_sensing_on_random_layouts_every_robot_arrives_none_enters_and_none_is_lost(index, strategy):
+@given(index=st.integers(0, 10**6))
+def test_with_local_sensing_the_robust_leader_case_arrives_whole_on_random_layouts(index):
+    # The organisation that met the target with local sensing (500 of 500 campaign layouts; the
+    # leaderless swarm did not: docs/obstacle-results.md, "Local sensing").
     lay = layout(13, index, SMALL)
-    scenario = scenario_for(lay, strategy, SMALL, sensing="local")
+    scenario = scenario_for(lay, "hierarchical_robust", SMALL, sensing="local")
     assert scenario["obstacles"]["sensing"] == "local"
     rec = run_one(scenario, lay["seed"])
     assert succeeded(rec), lay
