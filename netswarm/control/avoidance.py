@@ -335,7 +335,7 @@ def _segments_closest(p0: FloatArray, p1: FloatArray, q0: FloatArray,
 
 
 def way_blocked(shape: Shape, start: FloatArray, goal: FloatArray, standoff_m: float, final: bool,
-             sensing_range_m: float | None = None) -> bool:
+                sensing_range_m: float | None = None) -> bool:
     """The way from ``start`` to waypoint ``goal`` runs into the obstacle, or ends closer to it than the
     walk's standoff — a waypoint the leader cannot reach while keeping its hand on the wall. The
     destination (``final``) only counts when the way runs into the obstacle itself.
@@ -402,6 +402,16 @@ def _start(pos: FloatArray, waypoints: FloatArray, next_index: int, obstacles: O
     return BoundaryStep(FREE, None, next_index)
 
 
+def _legs(anchor: FloatArray, waypoints: FloatArray,
+          ends_idx: list[int]) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The legs V may lie on — from ``anchor`` (P_i at the hit) through the waypoints ``ends_idx`` — as
+    (starts, ends, lengths, arc length at each start)."""
+    ends = waypoints[ends_idx]
+    starts = np.vstack([anchor[None], waypoints[ends_idx[:-1]]])
+    lengths = np.linalg.norm(ends - starts, axis=1)
+    return starts, ends, lengths, np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
+
+
 def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacles: Obstacles,
                   params: BoundaryParams) -> tuple[int, FloatArray] | None:
     """(new next index, V) if this round's move reached a point V where the robot may leave."""
@@ -412,14 +422,8 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
         # Later segments up to the first waypoint the walk can reach (the ones the skip rule would
         # reach one loop at a time), and one more: the walk, a little outside the standoff, may cross
         # the path just beyond that waypoint.
-        dist = _clearance(shape, waypoints[st.target:], pos, params)
-        reachable = np.flatnonzero(dist >= params.standoff)
-        first = st.target + (int(reachable[0]) if reachable.size else last - st.target)
-        ends_idx = list(range(st.target, min(first + 1, last) + 1))
-    ends = waypoints[ends_idx]
-    starts = np.vstack([st.anchor[None], waypoints[ends_idx[:-1]]])
-    lengths = np.linalg.norm(ends - starts, axis=1)
-    cum = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
+        ends_idx = _path_candidates(shape, waypoints, st.target, params, pos)
+    starts, ends, lengths, cum = _legs(st.anchor, waypoints, ends_idx)
     gap, t = _segments_closest(st.previous, pos, starts, ends)
     progress = cum + t * lengths
     tol = params.rejoin_tolerance_m
@@ -435,10 +439,7 @@ def _rejoin_point(st: Following, pos: FloatArray, waypoints: FloatArray, obstacl
         # 3-D after a skip: the legs from the hit on, not P_i P_{i+2} — a line that cuts the corner of a
         # path bending at a waypoint inside the obstacle may pass nowhere near the walk.
         ends_idx = _path_candidates(shape, waypoints, st.first_target, params, pos)
-        ends = waypoints[ends_idx]
-        starts = np.vstack([st.anchor[None], waypoints[ends_idx[:-1]]])
-        lengths = np.linalg.norm(ends - starts, axis=1)
-        cum = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
+        starts, ends, lengths, cum = _legs(st.anchor, waypoints, ends_idx)
         st = replace(st, hit_progress_m=st.first_progress_m)
     return _crossing_point(st, pos, shape, starts, ends, cum, lengths, np.array(ends_idx), last, params)
 

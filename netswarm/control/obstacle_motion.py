@@ -108,7 +108,7 @@ class ObstacleMotion:
             # A waypoint within the standoff is as blocked as one behind the wall: the support force
             # would hold the robot at D from it for ever (under local sensing: only what is in reach).
             out[i] = way_blocked(shape, believed[i], goal, self.params.standoff, next_waypoint[i] == last,
-                              self.params.sensing_range_m)
+                                 self.params.sensing_range_m)
         return out
 
     def note_led(self, believed: FloatArray, in_election: BoolArray) -> None:
