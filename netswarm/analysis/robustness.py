@@ -14,7 +14,7 @@ import json
 from collections.abc import Callable
 from typing import Any
 
-from netswarm.analysis.stats import mean_ci, rows_by
+from netswarm.analysis.stats import mean_ci, rejoin_suffix, rows_by
 from netswarm.analysis.stats import p as _p  # a row's scenario parameter
 from netswarm.config import GilbertElliottLoss
 
@@ -97,9 +97,7 @@ def _variant(r: Row) -> str:
         return str(_p(r, "variant"))
     if _p(r, "motion.neighbour_estimate") != "dead_reckoning":
         return "paper"
-    rejoin = " + rejoin" if _p(r, "leader.rejoin", "none") == "roster" else ""
-    patience = " + patience" if _p(r, "leader.wait_depth_patience_s") is not None else ""
-    return f"robust, {_p(r, 'leader.leader_wait', 'none')}-paced{rejoin}{patience}"
+    return f"robust, {_p(r, 'leader.leader_wait', 'none')}-paced{rejoin_suffix(r)}"
 
 
 def _holds(r: Row) -> bool:

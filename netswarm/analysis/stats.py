@@ -22,7 +22,7 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["Estimate", "FiguresError", "Row", "case_of", "diff_ci", "group", "isnan_value", "load_store",
-           "mean_ci", "p", "rows_by", "t95", "table_main"]
+           "mean_ci", "p", "rejoin_suffix", "rows_by", "t95", "table_main"]
 
 Row = dict[str, Any]
 
@@ -146,6 +146,13 @@ def p(row: Row, key: str, default: Any = None) -> Any:
     return row["params"].get(key, default)
 
 
+def rejoin_suffix(row: Row) -> str:
+    """How a robust leader case's label names rejoin: " + rejoin" (``leader.rejoin = "roster"``), then
+    " + patience" (``leader.wait_depth_patience_s``); empty for neither."""
+    rejoin = " + rejoin" if p(row, "leader.rejoin", "none") == "roster" else ""
+    return rejoin + (" + patience" if p(row, "leader.wait_depth_patience_s") is not None else "")
+
+
 def case_of(row: Row) -> str:
     """Message-loss sweeps: "leaderless", "leader" (hierarchical, the paper's rules), "leader, robust"
     (the robust variant of docs/message-loss.md, depth-paced), "leader, robust (stretch)" (the same,
@@ -157,9 +164,6 @@ def case_of(row: Row) -> str:
     if strategy == "hierarchical":
         if p(row, "leader.lost_follower", "stop") == "heading":
             stretch = p(row, "leader.leader_wait") == "stretch"
-            rejoin = " + rejoin" if p(row, "leader.rejoin", "none") == "roster" else ""
-            if p(row, "leader.wait_depth_patience_s") is not None:
-                rejoin += " + patience"
-            return ("leader, robust (stretch)" if stretch else "leader, robust") + rejoin
+            return ("leader, robust (stretch)" if stretch else "leader, robust") + rejoin_suffix(row)
         return "leader + obstacle" if has_obstacle else "leader"
     return "obstacle" if has_obstacle else "leaderless"
