@@ -31,7 +31,7 @@ from netswarm.protocol.neighbours import TableView
 from netswarm.schema import PluginConfig
 
 __all__ = ["AdvertState", "AdvertisedValues", "HelloField", "HelloFieldContext", "NeighbourCount",
-           "NeighbourCountField"]
+           "NeighbourCountField", "first_step_kept"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -108,11 +108,18 @@ class AdvertisedValues:
     def forget(self, view: TableView) -> None:
         """Drop the steps no row of ``view`` (every table, after a round's arrivals) refers to and older
         than the horizon: a table only ever replaces a neighbour's HELLO by a newer one."""
-        steps = view.advert_step
-        oldest_in_view = int(steps.min()) if steps.shape[0] else self._last
-        keep_from = min(oldest_in_view, self._last - self.horizon_steps)
+        keep_from = first_step_kept(view.advert_step, self._last, self.horizon_steps)
         for step in [s for s in self._steps if s < keep_from]:
             del self._steps[step]
+
+
+def first_step_kept(steps: IntArray, last_step: int, horizon_steps: int) -> int:
+    """The oldest control step whose advertised state must still be kept: the oldest a table row refers
+    to (``steps``, -1 for a HELLO from before the first round, which refers to none), and never younger
+    than ``horizon_steps`` before ``last_step`` (HELLOs from those steps may still be in flight)."""
+    referred = steps[steps >= 0]
+    oldest = int(referred.min()) if referred.shape[0] else last_step
+    return min(oldest, last_step - horizon_steps)
 
 
 # --------------------------------------------------------------------------------------------- built in

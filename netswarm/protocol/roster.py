@@ -32,6 +32,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.protocol.hello_fields import first_step_kept
 from netswarm.protocol.neighbours import TableView
 
 __all__ = ["Roster"]
@@ -103,8 +104,7 @@ class Roster:
         self.leader_position[who] = position[best]
 
     def _forget(self, steps: IntArray) -> None:
-        oldest = int(steps[steps >= 0].min()) if (steps >= 0).any() else self._last
-        keep_from = min(oldest, self._last - self.horizon_steps)
+        keep_from = first_step_kept(steps, self._last, self.horizon_steps)
         for k in [s for s in self._sent if s < keep_from]:
             del self._sent[k]
 
