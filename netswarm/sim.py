@@ -114,6 +114,7 @@ class SwarmRun:
         self.init_biconnected = False
         self.arrival_s = np.full(n, np.nan)
         self.done = False
+        self._sending = [True] * n  # world.alive as a list, for the HELLO processes
         self.timed_out = False
         self.end_s = 0.0
         self._step_count = 0
@@ -166,18 +167,24 @@ class SwarmRun:
         an event of its own: the run's events are the same however it is driven."""
         env = self.env
         t0 = time.perf_counter()
-        left = math.inf if max_events is None else max_events
+        limit = math.inf if max_events is None else max_events
+        # SimPy's own heap, read where env.peek() would read it: one call less per event, and the loop
+        # runs once per HELLO (measured with the two changes of is_alive and JITTER_BLOCK: 10 % of an
+        # N = 10,000 run).
+        queue, step = env._queue, env.step
+        done = 0
         try:
-            while left > 0 and env.peek() < until_s:
-                env.step()
-                self.events_processed += 1
-                left -= 1
+            while done < limit and queue and queue[0][0] < until_s:
+                step()
+                done += 1
         finally:
+            self.events_processed += done
             self.wall_s += time.perf_counter() - t0
 
     # ------------------------------------------------------------------------------- robot side
     def is_alive(self, robot: int) -> bool:
-        return bool(self.world.alive[robot]) and not self.done
+        """Whether ``robot`` still sends (every HELLO asks: a list lookup, not a numpy scalar)."""
+        return not self.done and self._sending[robot]
 
     def _event(self, t_s: float, kind: str, data: dict[str, Any]) -> None:
         """Report a protocol event to the recorder; keep it for the result unless it is a follower's
@@ -215,6 +222,7 @@ class SwarmRun:
         self.medium.catch_up()  # the HELLOs sent so far went out from the world as it was
         self.world.stop(robot, now)
         self.world.alive[robot] = False
+        self._sending[robot] = False
         self.n_failed += 1
         self.medium.mark_failed(robot)
         self.tables.drop_owner(robot)

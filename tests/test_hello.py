@@ -126,3 +126,12 @@ def test_hello_schedule_is_reproducible_from_the_seed() -> None:
     c = Beacon(seed=10, jitter_s=0.2).run(400.0)
     np.testing.assert_array_equal(a, b)
     assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("block", [1, 7, 256])
+def test_jitter_block_size_changes_no_send_time(monkeypatch: pytest.MonkeyPatch, block: int) -> None:
+    # The block is a cost choice only: numpy draws a robot's uniforms one after another however many a
+    # call asks for, so every block size sends at the same instants, bit for bit.
+    reference = Beacon(jitter_s=0.05, seed=11).run(600.0)
+    monkeypatch.setattr("netswarm.protocol.hello.JITTER_BLOCK", block)
+    assert np.array_equal(Beacon(jitter_s=0.05, seed=11).run(600.0), reference)

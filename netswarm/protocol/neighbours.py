@@ -87,6 +87,31 @@ class TableChanges:
 _SEQ_SPAN = 1 << 24
 """Sequence numbers below this (194 days of 1 Hz beacons) share an int64 sort key with a table key."""
 
+# What the slot store keeps of a Hello row (radio.packets.Hello's fields), split by type. The sender is
+# the key's neighbour, so it is not kept again.
+_FLOAT_FIELDS = ("sent_at_s", "x_m", "y_m", "z_m", "start_at_s", "vx_mps", "vy_mps", "vz_mps", "stretch_m")
+_INT_FIELDS = ("seq", "role", "hop_index", "arrived", "leader_seq", "claim_leader", "claim_epoch",
+               "ready_hops", "tail_hops", "advert_step")
+_FLOAT_COLS = np.array([Hello._fields.index(f) for f in _FLOAT_FIELDS])
+_INT_COLS = np.array([Hello._fields.index(f) for f in _INT_FIELDS])
+_F_SENT, _F_X, _F_START_AT, _F_V, _F_STRETCH = (_FLOAT_FIELDS.index(f) for f in (
+    "sent_at_s", "x_m", "start_at_s", "vx_mps", "stretch_m"))
+(_I_SEQ, _I_ROLE, _I_HOP, _I_ARRIVED, _I_LEADER_SEQ, _I_CLAIM_LEADER, _I_CLAIM_EPOCH, _I_READY, _I_TAIL,
+ _I_ADVERT) = range(len(_INT_FIELDS))
+
+
+def _stable_argsort(a: IntArray) -> IntArray:
+    """``np.argsort(a, kind="stable")``, faster when ``a`` has no repeated values (a flush's usual
+    case: the medium delivers each HELLO to each receiver once). Without repeats every sort returns the
+    same order, and numpy's default sort is vectorised (measured at N = 10,000: 0.31 against 1.41 ms);
+    a repeat falls back to the stable sort, which keeps equal values in arrival order."""
+    order = np.argsort(a)
+    s = a[order]
+    if s.shape[0] > 1 and bool((s[1:] == s[:-1]).any()):
+        return np.argsort(a, kind="stable")
+    return order
+
+
 _EMPTY_I = np.zeros(0, dtype=np.int64)
 _EMPTY_F = np.zeros(0, dtype=np.float64)
 
@@ -109,57 +134,27 @@ class NeighbourTables:
         self._next = 0
         self._inbox: list[tuple[float, Hello, IntArray]] = []
         self._blocks: list[tuple[FloatArray, FloatArray, IntArray, IntArray]] = []
-        self._active = np.zeros(cap, dtype=bool)
-        self._owner = np.full(cap, -1, dtype=np.int64)
-        self._nbr = np.full(cap, -1, dtype=np.int64)
-        self._pos = np.zeros((cap, 3))
+        # Each slot holds the HELLO it last accepted, as two rows (its float fields, its integer fields
+        # converted once), and when it was heard. Row stores rather than one array per field: a flush
+        # writes its accepted HELLOs with two row scatters and a read gathers them with two row takes
+        # (measured at N = 10,000: a fifth of the cost of one fancy index per field, each way).
+        self._float = np.zeros((cap, len(_FLOAT_COLS)))
+        self._int = np.zeros((cap, len(_INT_COLS)), dtype=np.int64)
+        self._int[:, _I_SEQ] = -1
         self._heard = np.zeros(cap)
-        self._sent = np.zeros(cap)
-        self._seq = np.full(cap, -1, dtype=np.int64)
-        self._role = np.zeros(cap, dtype=np.int64)
-        self._hop = np.full(cap, -1, dtype=np.int64)
-        self._arrived = np.zeros(cap, dtype=bool)
-        self._lseq = np.full(cap, -1, dtype=np.int64)
-        self._claim_leader = np.full(cap, -1, dtype=np.int64)
-        self._claim_epoch = np.zeros(cap, dtype=np.int64)
-        self._ready_hops = np.zeros(cap, dtype=np.int64)
-        self._start_at = np.full(cap, np.inf)
-        self._vel = np.zeros((cap, 3))
-        self._tail = np.full(cap, -1, dtype=np.int64)
-        self._stretch = np.zeros(cap)
-        self._advert = np.full(cap, -1, dtype=np.int64)
 
     def _grow(self, needed: int) -> None:
         """Double the slot store until ``needed`` slots fit (rare: only when more links exist than ever)."""
         cap = self._cap
         while cap < needed:
             cap *= 2
-
-        def grown(arr: np.ndarray, fill: float) -> np.ndarray:
-            out = np.full((cap, *arr.shape[1:]), fill, dtype=arr.dtype)
-            out[: arr.shape[0]] = arr
-            return out
-
-        self._active = grown(self._active, False)
-        self._owner = grown(self._owner, -1)
-        self._nbr = grown(self._nbr, -1)
-        self._pos = grown(self._pos, 0.0)
-        self._heard = grown(self._heard, 0.0)
-        self._sent = grown(self._sent, 0.0)
-        self._seq = grown(self._seq, -1)
-        self._role = grown(self._role, 0)
-        self._hop = grown(self._hop, -1)
-        self._arrived = grown(self._arrived, False)
-        self._lseq = grown(self._lseq, -1)
-        self._claim_leader = grown(self._claim_leader, -1)
-        self._claim_epoch = grown(self._claim_epoch, 0)
-        self._ready_hops = grown(self._ready_hops, 0)
-        self._start_at = grown(self._start_at, np.inf)
-        self._vel = grown(self._vel, 0.0)
-        self._tail = grown(self._tail, -1)
-        self._stretch = grown(self._stretch, 0.0)
-        self._advert = grown(self._advert, -1)
-        self._cap = cap
+        floats = np.zeros((cap, len(_FLOAT_COLS)))
+        floats[: self._cap] = self._float
+        ints = np.full((cap, len(_INT_COLS)), -1, dtype=np.int64)
+        ints[: self._cap] = self._int
+        heard = np.zeros(cap)
+        heard[: self._cap] = self._heard
+        self._float, self._int, self._heard, self._cap = floats, ints, heard, cap
 
     def __len__(self) -> int:
         return int(self._keys.shape[0])
@@ -222,7 +217,7 @@ class NeighbourTables:
         # Newest seq per key; a duplicate of the same seq keeps the earlier arrival, as applying the
         # arrivals one by one would (the second copy is not newer, so it changes nothing). One stable
         # sort on (key ascending, seq descending): the first row of each key's run is the winner.
-        order = np.argsort(keys * _SEQ_SPAN + (_SEQ_SPAN - 1 - seq), kind="stable")
+        order = _stable_argsort(keys * _SEQ_SPAN + (_SEQ_SPAN - 1 - seq))
         ks = keys[order]
         pick = order[np.flatnonzero(np.concatenate(([True], ks[1:] != ks[:-1])))]
         ukeys = keys[pick]  # sorted, unique
@@ -239,26 +234,13 @@ class NeighbourTables:
             # Both insertions keep the index sorted: ``added`` is sorted and ``at`` non-decreasing.
             self._keys = np.insert(self._keys, at[is_new], added)
             self._slots = np.insert(self._slots, at[is_new], fresh)
-        accept = seq[pick] > self._seq[slots]  # fresh slots hold seq -1, so they always accept
+        accept = seq[pick] > self._int[slots, _I_SEQ]  # fresh slots hold seq -1, so they always accept
         sl = slots[accept]
-        rows = pick[accept]
-        f = fields[item_of[rows]]
-        self._heard[sl] = t_arr[item_of[rows]]
-        self._seq[sl] = f[:, 1].astype(np.int64)
-        self._sent[sl] = f[:, 2]
-        self._pos[sl] = f[:, 3:6]
-        self._role[sl] = f[:, 6].astype(np.int64)
-        self._hop[sl] = f[:, 7].astype(np.int64)
-        self._arrived[sl] = f[:, 8] != 0.0
-        self._lseq[sl] = f[:, 9].astype(np.int64)
-        self._claim_leader[sl] = f[:, 10].astype(np.int64)
-        self._claim_epoch[sl] = f[:, 11].astype(np.int64)
-        self._ready_hops[sl] = f[:, 12].astype(np.int64)
-        self._start_at[sl] = f[:, 13]
-        self._vel[sl] = f[:, 14:17]
-        self._tail[sl] = f[:, 17].astype(np.int64)
-        self._stretch[sl] = f[:, 18]
-        self._advert[sl] = f[:, 19].astype(np.int64)
+        rows = item_of[pick[accept]]
+        self._heard[sl] = t_arr[rows]
+        # Split and converted per HELLO, before the gather to its receivers: a HELLO has several.
+        self._float[sl] = fields.take(_FLOAT_COLS, axis=1)[rows]
+        self._int[sl] = fields.take(_INT_COLS, axis=1).astype(np.int64)[rows]
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
@@ -275,16 +257,12 @@ class NeighbourTables:
             self._grow(self._next + n_fresh)
         slots = np.concatenate((reuse, np.arange(self._next, self._next + n_fresh, dtype=np.int64)))
         self._next += n_fresh
-        self._active[slots] = True
-        self._owner[slots] = keys // self.n
-        self._nbr[slots] = keys % self.n
-        self._seq[slots] = -1
+        self._int[slots, _I_SEQ] = -1
         return slots
 
     def _release(self, drop: BoolArray) -> IntArray:
         """Remove the index entries flagged in ``drop`` (aligned with the index); return their slots."""
         slots = self._slots[drop]
-        self._active[slots] = False
         self._free = np.concatenate((self._free, slots))
         keep = ~drop
         self._keys = self._keys[keep]
@@ -319,14 +297,19 @@ class NeighbourTables:
 
     # ----------------------------------------------------------------------------------- read
     def view(self) -> TableView:
-        """Active entries, sorted by (owner, neighbour) so results never depend on slot reuse."""
-        slots = self._slots
+        """Active entries, sorted by (owner, neighbour) so results never depend on slot reuse.
+
+        The columns are views into the two gathered blocks of rows: a view is a snapshot, and nothing
+        the tables do later changes it."""
+        f = self._float.take(self._slots, axis=0)
+        i = self._int.take(self._slots, axis=0)
+        owner, neighbour = np.divmod(self._keys, self.n)
         return TableView(
-            owner=self._owner[slots], neighbour=self._nbr[slots], position=self._pos[slots],
-            heard_at_s=self._heard[slots], sent_at_s=self._sent[slots], seq=self._seq[slots],
-            role=self._role[slots], hop_index=self._hop[slots], arrived=self._arrived[slots],
-            leader_seq=self._lseq[slots], claim_leader=self._claim_leader[slots],
-            claim_epoch=self._claim_epoch[slots], ready_hops=self._ready_hops[slots],
-            start_at_s=self._start_at[slots], velocity=self._vel[slots], tail_hops=self._tail[slots],
-            stretch_m=self._stretch[slots], advert_step=self._advert[slots],
+            owner=owner, neighbour=neighbour, position=f[:, _F_X:_F_X + 3],
+            heard_at_s=self._heard.take(self._slots), sent_at_s=f[:, _F_SENT], seq=i[:, _I_SEQ],
+            role=i[:, _I_ROLE], hop_index=i[:, _I_HOP], arrived=i[:, _I_ARRIVED] != 0,
+            leader_seq=i[:, _I_LEADER_SEQ], claim_leader=i[:, _I_CLAIM_LEADER],
+            claim_epoch=i[:, _I_CLAIM_EPOCH], ready_hops=i[:, _I_READY], start_at_s=f[:, _F_START_AT],
+            velocity=f[:, _F_V:_F_V + 3], tail_hops=i[:, _I_TAIL], stretch_m=f[:, _F_STRETCH],
+            advert_step=i[:, _I_ADVERT],
         )
