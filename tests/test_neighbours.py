@@ -119,6 +119,20 @@ def test_duplicate_seq_is_stale() -> None:
     assert _rows(t)[(0, 1)]["pos"] == (1.0, 0.0, 0.0)
 
 
+def test_duplicates_in_one_flush_keep_the_earliest_arrival() -> None:
+    # Copies of one HELLO in the same flush repeat a sort key (the flush's stable-sort path); among
+    # many, an unstable sort would not keep arrival order.
+    t = NeighbourTables(3, timeout_s=100.0)
+    for k in range(64):
+        t.receive(1.0 + 0.01 * k, _hello(1, 2, pos=(1, 0, 0)), _rx(0, 2))
+    changes = t.flush()
+    assert changes.stale_dropped == 2 * 63
+    assert sorted(changes.added.tolist()) == [0 * 3 + 1, 2 * 3 + 1]
+    rows = _rows(t)
+    assert rows[(0, 1)]["heard"] == 1.0
+    assert rows[(2, 1)]["heard"] == 1.0
+
+
 def test_tables_of_different_owners_are_independent() -> None:
     t = NeighbourTables(3, timeout_s=3.0)
     t.receive(1.0, _hello(0, 4, pos=(4, 0, 0)), _rx(1, 2))
