@@ -40,6 +40,7 @@ from netswarm.config import (
 )
 from netswarm.control.contract import Controller, ControllerContext
 from netswarm.control.follower import FollowerController, RoleController
+from netswarm.control.motion import SETTLED_FRACTION
 from netswarm.control.obstacle_motion import ObstacleMotion
 from netswarm.geometry.obstacles import obstacles_from_config
 from netswarm.geometry.paths import Path
@@ -74,8 +75,6 @@ IntArray = NDArray[np.int64]
 # so what a table holds at the round is the neighbours' state of a microsecond ago.
 IDEAL_LEAD_S = 1e-6
 
-# A robot has settled when its speed is at most this fraction of V_max (both start rules).
-SETTLED_FRACTION = 0.1
 
 
 def deploy_swarm(sc: Scenario, path: Path, streams: Streams) -> FloatArray:

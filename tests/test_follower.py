@@ -197,6 +197,38 @@ def test_a_follower_stops_within_rd_plus_th1_of_an_arrived_neighbour(gap_m, stop
     assert bool(ctrl.arrived[1]) is stops
 
 
+def _midway(gap_m: float, **leader: Any) -> tuple[FollowerController, list[list[float]], TableView]:
+    """Follower 3 (index 2) between followers 1 and 2 (index 1), both arrived, ``gap_m`` from each."""
+    scenario = parse_scenario({
+        "swarm": {"n_robots": 4},
+        "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
+        "leader": {"strategy": "hierarchical", "leader_id": 0, **leader},
+        "adaptive": {"enabled": False},
+    })
+    ctrl = FollowerController(scenario, build_path(scenario.path), 0, np.array([0, 1, 1, 2]))
+    believed = [[5000.0, 0.0, 0.0], [4000.0, -gap_m, 0.0], [4000.0, gap_m, 0.0], [4000.0, 0.0, 0.0]]
+    return ctrl, believed, _table([3, 3], [1, 2], [believed[1], believed[2]], [1, 1], arrived=[True, True])
+
+
+@pytest.mark.parametrize(("follower_stop", "stops"), [("paper", False), ("settled", True)])
+def test_a_follower_held_still_between_arrived_guides_stops_only_by_the_settled_rule(follower_stop, stops):
+    # Their pulls cancel: it stands 272 m from each, beyond Rd + Th1, and nothing will move it.
+    ctrl, believed, view = _midway(RD + 12.0, follower_stop=follower_stop)
+    for _ in range(3):
+        out = _step(ctrl, believed, view)
+    assert np.linalg.norm(out.velocity[3]) < 1e-9
+    assert bool(ctrl.arrived[3]) is stops
+
+
+def test_the_settled_rule_leaves_a_follower_that_is_still_closing_in():
+    ctrl, believed, _ = _midway(RD + 12.0, follower_stop="settled")
+    view = _table([3], [1], [believed[1]], [1], arrived=[True])  # one guide: its pull is not cancelled
+    for _ in range(3):
+        out = _step(ctrl, believed, view)
+    assert np.linalg.norm(out.velocity[3]) > 1.0
+    assert not ctrl.arrived[3]
+
+
 def test_controller_refuses_a_leaderless_scenario():
     scenario = parse_scenario({})
     with pytest.raises(ValueError, match="strategy"):

@@ -73,7 +73,11 @@ class LeaderConfig(_Frozen):
     where the leader was (protocol.roster); the leader waits while a member it once heard of has been
     silent for more than ``member_timeout_s`` (for at most ``rejoin_wait_s`` more: then it goes on
     without it), and a follower that has lost the hierarchy heads for the leader's last known position
-    (``"none"``, the paper: neither).
+    (``"none"``, the paper: neither). ``follower_stop = "settled"``: a follower also stops when every
+    neighbour that attracts it (eq. (7)'s set) has arrived and its last command was a standstill (at
+    most build.SETTLED_FRACTION of v_max): a follower midway between two arrived robots, each just
+    beyond the stopping distance, feels their pulls cancel and would otherwise stand there for ever
+    (3 of 2,400 hierarchical Fig. 9 runs; docs/reproduction.md). ``"paper"``: Table III's rule 2 alone.
     """
 
     strategy: Strategy = Strategy.LEADERLESS
@@ -96,6 +100,7 @@ class LeaderConfig(_Frozen):
     rejoin: Literal["none", "roster"] = "none"
     member_timeout_s: PositiveFloat = 10.0
     rejoin_wait_s: PositiveFloat = 300.0
+    follower_stop: Literal["paper", "settled"] = "paper"
 
     @model_validator(mode="after")
     def _stretch_band(self) -> LeaderConfig:

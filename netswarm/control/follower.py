@@ -29,6 +29,8 @@ from netswarm.config import Scenario, Strategy
 from netswarm.control.adaptive import weights_from_ratio
 from netswarm.control.forces import guidance_force, resultant_force
 from netswarm.control.motion import (
+    SETTLED_FRACTION,
+    ControlOutput,
     LeaderlessController,
 )
 from netswarm.geometry.paths import Path
@@ -145,12 +147,41 @@ class FollowerController(RoleController):
         # how long each has been lost.
         self.heading = np.zeros((self.n, 3))
         self.lost_s = np.zeros(self.n)
+        # follower_stop = "settled": each robot's last commanded speed (none yet: infinity).
+        self.settled_stop = lc.follower_stop == "settled"
+        self.settled_mps = SETTLED_FRACTION * scenario.motion.v_max_mps
+        self.last_speed = np.full(self.n, np.inf)
         self.is_leader[leader] = True
         self.is_follower[:] = True
         self.is_follower[leader] = False
         # Followers do not know P: their waypoint index stays at its initial value and is never read.
         self.knows_path[:] = False
         self.knows_path[leader] = True
+
+    def step(self, believed: FloatArray, view: TableView, *, travelling: bool | BoolArray,
+             active: BoolArray) -> ControlOutput:
+        out = super().step(believed, view, travelling=travelling, active=active)
+        if self.settled_stop:
+            self.last_speed = np.sqrt(np.einsum("ij,ij->i", out.velocity, out.velocity))
+        return out
+
+    def _arrivals(self, believed: FloatArray, view: TableView, dist: FloatArray,
+                  active: BoolArray) -> IntArray:
+        newly = super()._arrivals(believed, view, dist, active)
+        if not self.settled_stop:
+            return newly
+        # Nothing will move a follower any more once every neighbour that attracts it has stopped and
+        # it stands still itself: it is as close to them as eq. (7) brings it (this round's set).
+        attracting = self.attracting if self.attracting.shape[0] == view.size else np.ones(view.size, bool)
+        pulls = np.bincount(view.owner, weights=attracting, minlength=self.n)
+        stopped = np.bincount(view.owner, weights=attracting & view.arrived, minlength=self.n)
+        settled = (active & ~self.arrived & self.is_follower & (pulls > 0) & (stopped == pulls)
+                   & (self.last_speed <= self.settled_mps))
+        extra = np.flatnonzero(settled)
+        if extra.shape[0] == 0:
+            return newly
+        self.arrived[extra] = True
+        return np.union1d(newly, extra)
 
     def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
         if self.roster is not None and self.waiting_for().shape[0]:

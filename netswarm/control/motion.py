@@ -36,7 +36,8 @@ from netswarm.geometry.paths import Path
 from netswarm.plugins import CONTROLLERS, Plugin
 from netswarm.protocol.neighbours import TableView
 
-__all__ = ["ControlOutput", "LeaderlessController", "advance_waypoints", "repair_lonely_edges"]
+__all__ = ["SETTLED_FRACTION", "ControlOutput", "LeaderlessController", "advance_waypoints",
+           "repair_lonely_edges"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -88,6 +89,11 @@ def repair_lonely_edges(view: TableView, own: FloatArray, diff: FloatArray, dist
                            repulsion_m3=m.repulsion_m3, law=m.attraction, spring_gain=m.spring_gain,
                            diff=diff[lonely], dist=dist[lonely])
     f_a_edge[lonely], f_r_edge[lonely] = f_a, f_r
+
+
+# A robot has settled when its speed is at most this fraction of V_max (both start rules, and the
+# settled follower's stop of leader.follower_stop).
+SETTLED_FRACTION = 0.1
 
 
 @dataclass(frozen=True)

@@ -104,6 +104,8 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("leader.wait_depth_patience_s", None, ()),
     # Local obstacle sensing (issue #13), added after the obstacle campaign: the whole-shape default.
     ("obstacles.sensing", "shape", ()),
+    # The settled follower's stop (issue #12), added after the 100-seed Fig. 9 store: the paper's rule.
+    ("leader.follower_stop", "paper", ()),
 )
 
 
