@@ -165,6 +165,34 @@ def test_followers_keep_their_beta_ratio_while_the_leader_adapts_its_own():
     assert ctrl.beta_ratio[1] == 1.0
 
 
+@pytest.mark.parametrize("floor", [None, 1.0])
+def test_a_leader_beta_floor_keeps_the_leaders_guidance_from_falling_below_it(floor):
+    # The leader's neighbours stand at 100 and 250 m, a distorted topology (SD > Th5): Table II lowers
+    # beta_G/beta_T every round, to adaptive.ratio_min unless leader.leader_beta_min holds it.
+    scenario = parse_scenario({
+        "swarm": {"n_robots": 3},
+        "path": {"kind": "polyline", "waypoints": [[0.0, 0.0, 0.0], [5000.0, 0.0, 0.0]]},
+        "leader": {"strategy": "hierarchical", "leader_id": 0, "leader_beta_min": floor},
+    })
+    ctrl = FollowerController(scenario, build_path(scenario.path), 0, np.array([0, 1, 1]))
+    believed = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [0.0, 250.0, 0.0]])
+    view = _table([0, 0, 1, 2], [1, 2, 0, 0], [believed[1], believed[2], believed[0], believed[0]],
+                  [1, 1, 0, 0])
+    lowest = np.inf
+    for _ in range(40):
+        _step(ctrl, believed, view)
+        lowest = min(lowest, float(ctrl.beta_ratio[0]))
+    if floor is None:
+        assert lowest == scenario.adaptive.ratio_min
+    else:
+        assert lowest >= floor
+
+
+def test_a_leader_beta_floor_outside_the_ratio_bounds_is_refused():
+    with pytest.raises(ValueError, match=r"leader\.leader_beta_min: must lie in \[adaptive\.ratio_min"):
+        parse_scenario({"leader": {"strategy": "hierarchical", "leader_beta_min": 5.0}})
+
+
 def test_during_initialisation_every_neighbour_attracts():
     believed = [[5000.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
     ctrl = _controller(2, "hierarchical", [0, 1], leader=0)

@@ -78,6 +78,10 @@ class LeaderConfig(_Frozen):
     most build.SETTLED_FRACTION of v_max): a follower midway between two arrived robots, each just
     beyond the stopping distance, feels their pulls cancel and would otherwise stand there for ever
     (3 of 2,400 hierarchical Fig. 9 runs; docs/reproduction.md). ``"paper"``: Table III's rule 2 alone.
+    ``leader_beta_min``: the least the leader's beta_G/beta_T may adapt to (None: adaptive.ratio_min, as
+    for every robot). Table II lowers it while the topology is poor; a leader whose topology force then
+    outweighs its guidance can be pushed backwards by followers ahead of it, and eq. (7)'s one-way
+    attraction lets the whole group follow it away from P for good (3 of 2,400 hierarchical Fig. 9 runs).
     """
 
     strategy: Strategy = Strategy.LEADERLESS
@@ -101,6 +105,7 @@ class LeaderConfig(_Frozen):
     member_timeout_s: PositiveFloat = 10.0
     rejoin_wait_s: PositiveFloat = 300.0
     follower_stop: Literal["paper", "settled"] = "paper"
+    leader_beta_min: PositiveFloat | None = None
 
     @model_validator(mode="after")
     def _stretch_band(self) -> LeaderConfig:

@@ -161,6 +161,10 @@ class Scenario(_Frozen):
         kinds = [m.kind for m in self.run.metrics]
         if len(set(kinds)) < len(kinds):
             raise ValueError("run.metrics: each metric kind at most once (their values share one namespace)")
+        floor = self.leader.leader_beta_min
+        if floor is not None and not self.adaptive.ratio_min <= floor <= self.adaptive.ratio_max:
+            raise ValueError("leader.leader_beta_min: must lie in [adaptive.ratio_min, adaptive.ratio_max] "
+                             f"= [{self.adaptive.ratio_min}, {self.adaptive.ratio_max}]")
         if self.leader.leader_id is not None and self.leader.leader_id >= self.swarm.n_robots:
             raise ValueError(
                 f"leader.leader_id: must be < swarm.n_robots ({self.swarm.n_robots})")

@@ -184,6 +184,11 @@ class FollowerController(RoleController):
         return np.union1d(newly, extra)
 
     def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
+        floor = self.cfg.leader.leader_beta_min
+        if floor is not None and self.beta_ratio[self.leader] < floor:
+            # The robot that knows P never lets its topology force outweigh its guidance by more than the
+            # floor allows (leader.leader_beta_min); its adaptation goes on from there.
+            self.beta_ratio[self.leader] = floor
         if self.roster is not None and self.waiting_for().shape[0]:
             # A member the leader has heard of has gone silent: wait for it, held by the topology force
             # alone, while the lost ones head for where the leader was (_lost_guidance).

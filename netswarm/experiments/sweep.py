@@ -106,6 +106,8 @@ LATER_FIELDS: tuple[tuple[str, Any, tuple[str, ...]], ...] = (
     ("obstacles.sensing", "shape", ()),
     # The settled follower's stop (issue #12), added after the 100-seed Fig. 9 store: the paper's rule.
     ("leader.follower_stop", "paper", ()),
+    # The leader's floor on beta_G/beta_T (issue #12), added with it: none beyond adaptive.ratio_min.
+    ("leader.leader_beta_min", None, ()),
 )
 
 
