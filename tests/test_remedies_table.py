@@ -24,6 +24,7 @@ def _cells(table: str, channel: str, n: int) -> list[str]:
 
 def test_pairs_that_repeat_every_metric_count_as_identical_and_changed_ones_are_listed():
     paper = [_run(1, 800.0), _run(2, None), _run(3, 810.0), _run(2, 900.0, strategy="egalitarian")]
+    paper[1]["completion_time_s"] = float("nan")  # as a store reads an undefined metric back
     remedy = [_run(1, 800.0), _run(2, 795.0), _run(3, 810.0)]
     cells = _cells(remedies.table(paper, remedy), "ideal", 20)
     assert cells[2:4] == ["3", "2"]  # three pairs, two identical: seed 2 changed

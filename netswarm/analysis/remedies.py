@@ -48,7 +48,7 @@ def _same(a: Row, b: Row) -> bool:
 
 def _worst(rows: list[Row], key: str) -> str:
     # A run in which somebody never arrived has no completion time: it ran to the time limit.
-    vals = [r[key] if r.get(key) is not None else math.inf for r in rows]
+    vals = [math.inf if (v := r.get(key)) is None or math.isnan(v) else v for r in rows]
     worst = max(vals, default=math.nan)
     return "never" if worst == math.inf else f"{worst:.0f}"
 
