@@ -116,7 +116,12 @@ def loss_figure(studies: Sequence[tuple[str, list[Row], Callable[[Row], float]]]
                 timed = sum(1 for r in xsel if r["timed_out"])
                 table.append([label or "—", case, x, len(xsel), timed,
                               *(ests[key].get(x, nan) for key, _, _ in LOSS_METRICS)])
-    axes.flat[0].legend(fontsize=7)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    if len(labels) > 6:
+        # Many cases: one legend beside the panels, not over the first one's data.
+        fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    else:
+        axes.flat[0].legend(fontsize=7)
     fig.suptitle(title + " (10 km line, N = 10; 95 % CI over seeds)")
     summary.table(title, ["study", "case", xlabel, "runs", "timed out",
                           *(m for _, m, _ in LOSS_METRICS)], table)

@@ -45,7 +45,8 @@ def save(fig: Any, out: Path, name: str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     path = out / name
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    # A legend placed beside the panels lies outside the canvas: widen the saved image to take it in.
+    fig.savefig(path, dpi=110, bbox_inches="tight" if fig.legends else None)
     pyplot().close(fig)
     return path
 
