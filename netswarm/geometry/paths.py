@@ -110,8 +110,10 @@ def progress_m(path: Path, points: FloatArray, hint_m: FloatArray | None = None)
     return along * (path.length_m / max(float(seg_len.sum()), 1e-12))
 
 
-_PROGRESS_CHUNK = 262_144
-"""Point-segment pairs :func:`progress_m` works on at once (its temporaries stay near 20 MB)."""
+_PROGRESS_CHUNK = 8_192
+"""Point-segment pairs :func:`progress_m` works on at once. Small, so its (M, K-1, 3) temporaries stay in
+the cache: on a 50 km path (250 legs), 10,000 points took 0.29 s in chunks of 262,144 pairs and 0.11 s in
+chunks of 8,192 (4,096: 0.12 s; 100,000 points 1.6 -> 1.0 s); each point's answer is its own."""
 
 
 def resample(points: FloatArray, spacing_m: float) -> FloatArray:
