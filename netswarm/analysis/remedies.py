@@ -5,8 +5,8 @@ stores of ``scenarios/sweeps/follower_stop.toml`` and ``leader_beta.toml`` hold 
 seeds with ``leader.follower_stop = "settled"`` and ``leader.leader_beta_min = 1.0``. Each remedy's run
 is paired with the paper-rule run of the same channel, path, N and seed, and the table says, per
 channel and N, how many pairs there are, how many repeat every motion metric (the remedy never acted),
-how many runs had every robot arrive under each rule, the worst travel and completion times, and the
-mean T with its t-based CI over the runs in which every robot arrived::
+how many runs had every robot arrive under each rule, the worst completion time, and the mean T with
+its t-based CI over the runs in which every robot arrived::
 
     python analysis/leader_remedies.py out/figs > /tmp/remedies.md
 """
@@ -33,22 +33,21 @@ def _cell(r: Row) -> tuple[str, str, int, int]:
             int(r["seed"]))
 
 
+def _undefined(v: Any) -> bool:
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
+
 def _same(a: Row, b: Row) -> bool:
-    for k in SAME:
-        x, y = a.get(k), b.get(k)
-        if x is None and y is None:
-            continue
-        if x is None or y is None or (isinstance(x, float) and math.isnan(x)) != (
-                isinstance(y, float) and math.isnan(y)):
-            return False
-        if x != y and not (isinstance(x, float) and math.isnan(x)):
-            return False
-    return True
+    """Whether two runs agree on every metric of :data:`SAME` (an undefined one only with another)."""
+    def agree(x: Any, y: Any) -> bool:
+        return (_undefined(x) and _undefined(y)) or (not _undefined(x) and not _undefined(y) and x == y)
+
+    return all(agree(a.get(k), b.get(k)) for k in SAME)
 
 
 def _worst(rows: list[Row], key: str) -> str:
     # A run in which somebody never arrived has no completion time: it ran to the time limit.
-    vals = [math.inf if (v := r.get(key)) is None or math.isnan(v) else v for r in rows]
+    vals = [math.inf if _undefined(r.get(key)) else float(r[key]) for r in rows]
     worst = max(vals, default=math.nan)
     return "never" if worst == math.inf else f"{worst:.0f}"
 
