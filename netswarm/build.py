@@ -76,7 +76,6 @@ IntArray = NDArray[np.int64]
 IDEAL_LEAD_S = 1e-6
 
 
-
 def deploy_swarm(sc: Scenario, path: Path, streams: Streams) -> FloatArray:
     """The robots' initial true positions around S; a random deployment that finds no biconnected draw
     is the scenario's fault (a one-line :class:`ScenarioError`), not the simulator's."""

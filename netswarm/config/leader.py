@@ -75,7 +75,7 @@ class LeaderConfig(_Frozen):
     without it), and a follower that has lost the hierarchy heads for the leader's last known position
     (``"none"``, the paper: neither). ``follower_stop = "settled"``: a follower also stops when every
     neighbour that attracts it (eq. (7)'s set) has arrived and its last command was a standstill (at
-    most build.SETTLED_FRACTION of v_max): a follower midway between two arrived robots, each just
+    most control.motion.SETTLED_FRACTION of v_max): a follower midway between two arrived robots, each just
     beyond the stopping distance, feels their pulls cancel and would otherwise stand there for ever
     (3 of 2,400 hierarchical Fig. 9 runs; docs/reproduction.md). ``"paper"``: Table III's rule 2 alone.
     ``leader_beta_min``: the least the leader's beta_G/beta_T may adapt to (None: adaptive.ratio_min, as

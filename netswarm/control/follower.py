@@ -171,8 +171,9 @@ class FollowerController(RoleController):
         if not self.settled_stop:
             return newly
         # Nothing will move a follower any more once every neighbour that attracts it has stopped and
-        # it stands still itself: it is as close to them as eq. (7) brings it (this round's set).
-        attracting = self.attracting if self.attracting.shape[0] == view.size else np.ones(view.size, bool)
+        # it stands still itself: it is as close to them as eq. (7) brings it (this round's set, which
+        # _attraction worked out earlier in the round).
+        attracting = self.attracting
         pulls = np.bincount(view.owner, weights=attracting, minlength=self.n)
         stopped = np.bincount(view.owner, weights=attracting & view.arrived, minlength=self.n)
         settled = (active & ~self.arrived & self.is_follower & (pulls > 0) & (stopped == pulls)
@@ -183,12 +184,14 @@ class FollowerController(RoleController):
         self.arrived[extra] = True
         return np.union1d(newly, extra)
 
-    def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
+    def _bound_ratios(self) -> None:
         floor = self.cfg.leader.leader_beta_min
         if floor is not None and self.beta_ratio[self.leader] < floor:
             # The robot that knows P never lets its topology force outweigh its guidance by more than the
             # floor allows (leader.leader_beta_min); its adaptation goes on from there.
             self.beta_ratio[self.leader] = floor
+
+    def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
         if self.roster is not None and self.waiting_for().shape[0]:
             # A member the leader has heard of has gone silent: wait for it, held by the topology force
             # alone, while the lost ones head for where the leader was (_lost_guidance).

@@ -196,6 +196,7 @@ class LeaderlessController:
             else:
                 f_g[guided] = lane_guidance_force(believed[guided], wp[nxt - 1], wp[nxt], m.lateral_gain,
                                                   m.guidance_cap_m)
+            self._bound_ratios()
             self._scale_guidance(f_g, view)
             beta_g, beta_t = weights_from_ratio(self.beta_ratio[guided])
             f_rs[guided] = resultant_force(f_g[guided], f_t[guided], beta_g, beta_t)
@@ -207,6 +208,10 @@ class LeaderlessController:
         return ControlOutput(vel, f_g, f_t, f_rs, newly)
 
     # Hooks for the leader/follower rules beyond the paper (control.follower); none in Table II.
+    def _bound_ratios(self) -> None:
+        """Hold the adapted ratios, in place, within a subclass's own bounds before eq. (5) weighs F_G
+        against F_T."""
+
     def _scale_guidance(self, f_g: FloatArray, view: TableView) -> None:
         """Scale rows of F_G in place before eq. (5)."""
 

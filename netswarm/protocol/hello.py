@@ -22,7 +22,8 @@ __all__ = ["broadcast_hello"]
 # Beacons' jitter is drawn this many at a time, to keep generator calls off the per-beacon path. The
 # robot's "hello" stream is its own and numpy draws uniforms one after another however many a call asks
 # for, so the block size changes no run (tests/test_hello.py). Small, because every robot holds a block
-# of Python floats: 256 cost 80 MB at N = 10,000 and, with the cache misses, 10 % of that run's time.
+# of Python floats: 256 cost 80 MB at N = 10,000, and their cache misses were part of the 10 % that this
+# change and sim.SwarmRun's event-loop changes saved there together.
 JITTER_BLOCK = 16
 
 

@@ -209,7 +209,9 @@ class NeighbourTables:
         n = self.n
         m = int(counts.shape[0])
         item_of = np.repeat(np.arange(m), counts)
-        seq_item = fields[:, 1].astype(np.int64)
+        # The integer fields converted once per HELLO (a HELLO has several receivers); seq among them.
+        int_fields = fields.take(_INT_COLS, axis=1).astype(np.int64)
+        seq_item = int_fields[:, _I_SEQ]
         if int(seq_item.max()) >= _SEQ_SPAN:
             raise OverflowError(f"HELLO sequence number beyond {_SEQ_SPAN - 1}")
         keys = receivers * n + np.repeat(fields[:, 0].astype(np.int64), counts)
@@ -238,9 +240,9 @@ class NeighbourTables:
         sl = slots[accept]
         rows = item_of[pick[accept]]
         self._heard[sl] = t_arr[rows]
-        # Split and converted per HELLO, before the gather to its receivers: a HELLO has several.
+        # Split per HELLO, before the gather to its receivers.
         self._float[sl] = fields.take(_FLOAT_COLS, axis=1)[rows]
-        self._int[sl] = fields.take(_INT_COLS, axis=1).astype(np.int64)[rows]
+        self._int[sl] = int_fields[rows]
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept
