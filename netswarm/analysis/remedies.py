@@ -17,11 +17,10 @@ import math
 from collections import defaultdict
 from typing import Any
 
-from netswarm.analysis.stats import mean_ci, p
+from netswarm.analysis.stats import Row, isnan_value, mean_ci, p
 
 __all__ = ["REMEDIES", "table"]
 
-Row = dict[str, Any]
 REMEDIES = (("follower_stop", 'follower_stop = "settled"'), ("leader_beta", "leader_beta_min = 1.0"))
 # The motion metrics a run is compared on (identical pairs: the remedy changed nothing).
 SAME = ("arrived_fraction", "travel_time_s", "completion_time_s", "travel_distance_m", "member_loss",
@@ -34,7 +33,7 @@ def _cell(r: Row) -> tuple[str, str, int, int]:
 
 
 def _undefined(v: Any) -> bool:
-    return v is None or (isinstance(v, float) and math.isnan(v))
+    return v is None or isnan_value(v)
 
 
 def _same(a: Row, b: Row) -> bool:
