@@ -21,6 +21,7 @@ from netswarm.radio.loss import (
 )
 from netswarm.radio.medium import Medium, MediumObserver
 from netswarm.radio.packets import HELLO_WIDTH, Hello
+from tests.twins import twins
 
 RANGE_M = 100.0
 VMAX = 20.0
@@ -210,6 +211,20 @@ def test_property_batched_medium_equals_the_per_packet_reference(scenario, loss_
     assert batched == reference
 
 
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_scenario(), st.sampled_from(["none", "bernoulli", "gilbert_elliott"]),
+       st.sampled_from(["zero", "half", "uniform"]))
+def test_property_batched_medium_on_compiled_twins_equals_the_per_packet_reference(
+        scenario, loss_kind, delay_kind) -> None:
+    """The batched path's compiled twins (netswarm.jit; forced on at this size) decide what the
+    per-packet reference decides, reception for reception and counter for counter."""
+    pos, vels, senders, fail = scenario
+    reference = _simulate(False, pos, vels, senders, loss_kind, delay_kind, fail)
+    with twins(True):
+        batched = _simulate(True, pos, vels, senders, loss_kind, delay_kind, fail)
+    assert batched == reference
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_scenario(), st.sampled_from(["none", "bernoulli", "distance", "gilbert_elliott"]),
        st.sampled_from(["zero", "half", "uniform"]))
@@ -231,3 +246,34 @@ def test_loss_models_that_read_the_clock_take_the_per_packet_path() -> None:
                     deliver_rows=lambda a, rows, c, r: None)
     medium.hello_rows = lambda t, s, q: np.zeros((s.shape[0], HELLO_WIDTH))
     assert not medium.batchable
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(0, 25))
+def test_batched_paths_compiled_twins_repeat_numpy_to_the_bit(seed, n, m) -> None:
+    """HELLO rows, candidate distances and the latency sum: each twin (netswarm.jit) against numpy."""
+    from netswarm.radio import batch, packets
+
+    rng = np.random.default_rng(seed)
+    senders = rng.integers(0, n, m)
+    t = np.sort(rng.uniform(10.0, 10.5, m))
+    seqs = rng.integers(0, 50, m)
+    believed, vel = rng.normal(0.0, 300.0, (n, 3)), rng.normal(0.0, 10.0, (n, 3))
+    advertised = np.asfortranarray(rng.normal(0.0, 5.0, (n, HELLO_WIDTH - 7)))
+    with twins(True):
+        got = packets.hello_rows(t, senders, seqs, t0_s=10.0, believed_m=believed, velocity_mps=vel,
+                                 advertised=advertised, advert_step=3)
+    with twins(False):
+        want = packets.hello_rows(t, senders, seqs, t0_s=10.0, believed_m=believed, velocity_mps=vel,
+                                  advertised=advertised, advert_step=3)
+    assert np.array_equal(got, want)
+
+    counts = rng.integers(0, 5, n)
+    indptr = np.concatenate(([0], np.cumsum(counts)))
+    size = int(indptr[-1])
+    a, b2, c = rng.uniform(0.0, 9e4, size), rng.normal(0.0, 300.0, size), rng.uniform(0.0, 400.0, size)
+    dst = rng.integers(0, n, size)
+    got_c = batch._candidate_distances(indptr, senders, t, 10.0, a, b2, c, dst)
+    want_c = batch.candidate_distances_numpy(indptr, senders, t, 10.0, a, b2, c, dst)
+    assert all(np.array_equal(x, y) for x, y in zip(got_c, want_c, strict=True))
+    heard = rng.integers(1, 9, m)
+    assert batch._add_latencies(0.1, 0.037, heard) == batch.add_latencies_numpy(0.1, 0.037, heard)

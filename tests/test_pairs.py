@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netswarm.radio.pairs import PairIndex, PairSet, candidate_pairs
+from tests.twins import twins
 
 
 def _same(a: PairSet, b: PairSet) -> bool:
@@ -42,3 +43,21 @@ def test_pair_list_is_rebuilt_only_once_some_robot_has_moved_half_the_skin() -> 
     moved[7, 0] += 0.2
     index.pairs(moved, vel, 1.0)
     assert index.rebuilds == 2
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(65, 300), st.integers(0, 2**32 - 1))
+def test_property_compiled_twins_give_the_numpy_pair_sets(n, seed) -> None:
+    """The index's gathers and selection as compiled twins (netswarm.jit): the same pairs and the same
+    coefficients as numpy's, step after step."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-1500.0, 1500.0, (n, 3))
+    with_twins, reference = PairIndex(radius_m=320.0, skin_m=75.0), PairIndex(radius_m=320.0, skin_m=75.0)
+    for k in range(5):
+        vel = rng.normal(0.0, 30.0, (n, 3))
+        with twins(True):
+            got = with_twins.pairs(pos, vel, 0.5 * k)
+        with twins(False):
+            want = reference.pairs(pos, vel, 0.5 * k)
+        assert _same(got, want)
+        pos = pos + 0.5 * vel

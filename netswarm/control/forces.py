@@ -23,8 +23,10 @@ from netswarm.config import AttractionLaw
 __all__ = [
     "guidance_force",
     "pair_forces",
+    "repulsion_floor",
     "resultant_force",
     "speed_from_force",
+    "spring_gain_for",
     "sum_by_owner",
     "topology_force",
     "velocity_from_force",
@@ -91,11 +93,21 @@ def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m
     else:
         # A spring that is zero at Rd; its default gain makes it equal eq. (2)'s magnitude (Rd) at the
         # range limit Rc: as strong as the paper where a link is about to break, continuous at Rd.
-        gain = desired_m / max(range_m - desired_m, 1e-9) if spring_gain is None else spring_gain
+        gain = spring_gain_for(desired_m, range_m, spring_gain)
         mag_a = np.where(attract, gain * (dist - desired_m), 0.0)
     repel = (dist > 0.0) & ~attract
-    mag_r = np.where(repel, repulsion_m3 / safe**2 - repulsion_m3 / desired_m**2, 0.0)
+    mag_r = np.where(repel, repulsion_m3 / safe**2 - repulsion_floor(desired_m, repulsion_m3), 0.0)
     return unit * mag_a[:, None], -unit * mag_r[:, None]
+
+
+def spring_gain_for(desired_m: float, range_m: float, spring_gain: float | None) -> float:
+    """The spring law's gain: ``spring_gain``, or by default Rd / (Rc - Rd)."""
+    return desired_m / max(range_m - desired_m, 1e-9) if spring_gain is None else spring_gain
+
+
+def repulsion_floor(desired_m: float, repulsion_m3: float) -> float:
+    """M / Rd^2: eq. (3)'s offset, which makes the repulsion vanish at Rd."""
+    return repulsion_m3 / desired_m**2
 
 
 def sum_by_owner(owner: IntArray, vectors: FloatArray, n_robots: int) -> FloatArray:

@@ -22,13 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.config import PaperControl, Scenario, WaypointRule
-from netswarm.control.adaptive import neighbour_distance_stats, update_ratios, weights_from_ratio
+from netswarm.control import kernels
+from netswarm.control.adaptive import update_ratios, weights_from_ratio
 from netswarm.control.forces import (
     guidance_force,
     lane_guidance_force,
     pair_forces,
     resultant_force,
-    sum_by_owner,
     topology_force,
     velocity_from_force,
 )
@@ -151,17 +151,16 @@ class LeaderlessController:
         wp = self.path.waypoints
         rd, rc = m.desired_distance_m, self.cfg.radio.range_m
 
-        own = believed[view.owner]
-        diff = view.position - own
+        diff = kernels.relative_positions(view.position, believed, view.owner)
         dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        f_a_edge, f_r_edge = pair_forces(own, view.position, desired_m=rd, range_m=rc,
-                                         repulsion_m3=m.repulsion_m3, law=m.attraction,
-                                         spring_gain=m.spring_gain, diff=diff, dist=dist)
+        f_a_edge, f_r_edge = kernels.edge_forces(diff, dist, desired_m=rd, range_m=rc,
+                                                 repulsion_m3=m.repulsion_m3, law=m.attraction,
+                                                 spring_gain=m.spring_gain)
         if not all_travel and self.cfg.run.init_repair:
-            repair_lonely_edges(view, own, diff, dist, f_a_edge, f_r_edge, n, self.cfg,
+            repair_lonely_edges(view, believed[view.owner], diff, dist, f_a_edge, f_r_edge, n, self.cfg,
                                 None if not any_travel else ~travelling)
-        sum_a = sum_by_owner(view.owner, self._attraction(view, f_a_edge, travelling), n)
-        sum_r = sum_by_owner(view.owner, f_r_edge, n)
+        sum_a = kernels.sum_by_owner(view.owner, self._attraction(view, f_a_edge, travelling), n)
+        sum_r = kernels.sum_by_owner(view.owner, f_r_edge, n)
 
         # Robots with a guidance force: every travelling robot, unless some follow. A slice when all, so
         # the common leaderless round indexes nothing.
@@ -169,7 +168,7 @@ class LeaderlessController:
         guided: slice | IntArray = (np.flatnonzero(~self.is_follower & travelling)
                                     if has_followers or not all_travel else slice(None))
         if self.cfg.adaptive.enabled and any_travel:
-            avr, sd, _ = neighbour_distance_stats(view.owner, dist, n)
+            avr, sd, _ = kernels.neighbour_distance_stats(view.owner, dist, n)
             alpha, beta = update_ratios(
                 avr, sd, self.alpha_ratio, self.beta_ratio, self.cfg.adaptive, rd, rc)
             # Table III adapts alpha only; beta_G/beta_T belongs to robots with a guidance force; a robot

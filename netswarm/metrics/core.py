@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from netswarm.geometry.paths import Path, progress_m
+from netswarm.metrics.sets import changed_owners, component_minima, count_present
 from netswarm.radio.counters import ChannelCounters
 
 __all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "fold_run", "jain_index",
@@ -60,30 +61,6 @@ def jain_index(values: FloatArray) -> float:
         x = x / top  # the index is scale-free; scaling keeps tiny distances from underflowing in x^2
     denom = x.shape[0] * float(np.dot(x, x))
     return float(x.sum() ** 2 / denom) if denom > 0 else 1.0
-
-
-def component_minima(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
-    """For every robot, the smallest id in its connected component (edges (src, dst), src sorted).
-
-    Min-label propagation with pointer jumping, all in numpy: each round a node takes the smallest label
-    among itself and its neighbours (a segmented ``minimum.reduceat`` over the sender-sorted edge list),
-    then jumps to its label's label. Robots outside ``nodes`` are singletons.
-    """
-    if not nodes.all():
-        keep = nodes[src] & nodes[dst]
-        src, dst = src[keep], dst[keep]
-    labels = np.arange(n, dtype=np.int64)
-    if src.shape[0]:
-        starts = np.flatnonzero(np.concatenate(([True], src[1:] != src[:-1])))
-        heads = src[starts]
-        while True:
-            new = labels.copy()
-            new[heads] = np.minimum(labels[heads], np.minimum.reduceat(labels[dst], starts))
-            new = new[new]
-            if np.array_equal(new, labels):
-                break
-            labels = new
-    return labels
 
 
 def components(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> tuple[int, IntArray]:
@@ -235,9 +212,7 @@ class MetricsAccumulator:
 
         # eq. (9): u_j^i = 1 when robot i's neighbour set differs from the previous round's.
         if self._prev_keys is not None and not np.array_equal(self._prev_keys, table_keys):
-            changed = np.setxor1d(self._prev_keys, table_keys, assume_unique=True)
-            if changed.shape[0]:
-                self.changes[np.unique(changed // n)] += 1
+            self.changes[changed_owners(self._prev_keys, table_keys, n)] += 1
         self._prev_keys = table_keys
 
         if dist.shape[0]:
@@ -253,11 +228,8 @@ class MetricsAccumulator:
         self.age_count += int(table_age_s.shape[0])
         true_keys = src * n + dst  # receiver src hears sender dst: symmetric, so either order
         self.true_links += int(true_keys.shape[0])
-        # Both key lists are sorted and unique, so membership is one searchsorted.
-        pos = np.searchsorted(table_keys, true_keys)
-        found = pos < table_keys.shape[0]
-        found[found] = table_keys[pos[found]] == true_keys[found]
-        self.missing_links += int(true_keys.shape[0] - np.count_nonzero(found))
+        # Both key lists are sorted (true pairs come by sender, then receiver) and unique.
+        self.missing_links += int(true_keys.shape[0]) - count_present(table_keys, true_keys)
         self.table_entries += int(table_keys.shape[0])
         self.out_of_range_entries += int((table_true_dist > self.range_m).sum())
         return connected

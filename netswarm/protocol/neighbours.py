@@ -20,6 +20,7 @@ from itertools import chain
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.protocol import table_kernels
 from netswarm.radio.packets import HELLO_WIDTH, Hello
 
 __all__ = ["NeighbourTables", "TableChanges", "TableView"]
@@ -223,9 +224,7 @@ class NeighbourTables:
         ks = keys[order]
         pick = order[np.flatnonzero(np.concatenate(([True], ks[1:] != ks[:-1])))]
         ukeys = keys[pick]  # sorted, unique
-        at = np.searchsorted(self._keys, ukeys)
-        found = at < self._keys.shape[0]
-        found[found] = self._keys[at[found]] == ukeys[found]
+        at, found = table_kernels.lookup(self._keys, ukeys)
         slots = np.empty(ukeys.shape[0], dtype=np.int64)
         slots[found] = self._slots[at[found]]
         is_new = ~found
@@ -239,10 +238,8 @@ class NeighbourTables:
         accept = seq[pick] > self._int[slots, _I_SEQ]  # fresh slots hold seq -1, so they always accept
         sl = slots[accept]
         rows = item_of[pick[accept]]
-        self._heard[sl] = t_arr[rows]
-        # Split per HELLO, before the gather to its receivers.
-        self._float[sl] = fields.take(_FLOAT_COLS, axis=1)[rows]
-        self._int[sl] = int_fields[rows]
+        table_kernels.store_rows(self._float, self._int, self._heard, sl, rows, fields, int_fields, t_arr,
+                                 _FLOAT_COLS)
         n_accept = int(sl.shape[0])
         refreshed = n_accept - int(added.shape[0])
         stale = int(keys.shape[0]) - n_accept

@@ -25,7 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Arrivals", "HelloQueue", "InFlight", "expand_candidates", "split_due"]
+from netswarm.jit import Twin
+
+__all__ = ["Arrivals", "HelloQueue", "InFlight", "add_latencies", "add_latencies_numpy",
+           "candidate_distances", "candidate_distances_numpy", "expand_candidates", "split_due"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -62,6 +65,74 @@ def expand_candidates(indptr: IntArray, senders: IntArray) -> tuple[IntArray, In
     first_of_run = np.cumsum(count) - count
     pair = np.arange(hello_of.shape[0], dtype=np.int64) + np.repeat(start - first_of_run, count)
     return hello_of, pair
+
+
+def candidate_distances_numpy(indptr: IntArray, senders: IntArray, t_s: FloatArray, t0_s: float,
+                              a: FloatArray, b2: FloatArray, c: FloatArray,
+                              dst: IntArray) -> tuple[IntArray, IntArray, FloatArray]:
+    """Every (HELLO, candidate receiver) of :func:`expand_candidates`, with the squared distance at the
+    HELLO's send time ``a + tau (b2 + tau c)``, tau = ``t_s`` - ``t0_s`` (``radio.pairs``; b2 = 2 b).
+    Returns (HELLO, receiver, squared distance) per candidate."""
+    hello_of, pair = expand_candidates(indptr, senders)
+    tau = (t_s - t0_s).take(hello_of)
+    return hello_of, dst.take(pair), a.take(pair) + tau * (b2.take(pair) + tau * c.take(pair))
+
+
+def _candidate_distances_loop(indptr: IntArray, senders: IntArray, t_s: FloatArray, t0_s: float,
+                              a: FloatArray, b2: FloatArray, c: FloatArray,
+                              dst: IntArray) -> tuple[IntArray, IntArray, FloatArray]:
+    total = 0
+    for h in range(senders.shape[0]):
+        total += indptr[senders[h] + 1] - indptr[senders[h]]
+    hello_of = np.empty(total, dtype=np.int64)
+    receiver = np.empty(total, dtype=np.int64)
+    d2 = np.empty(total)
+    k = 0
+    for h in range(senders.shape[0]):
+        tau = t_s[h] - t0_s
+        for p in range(indptr[senders[h]], indptr[senders[h] + 1]):
+            hello_of[k] = h
+            receiver[k] = dst[p]
+            d2[k] = a[p] + tau * (b2[p] + tau * c[p])
+            k += 1
+    return hello_of, receiver, d2
+
+
+_candidate_distances = Twin(_candidate_distances_loop)
+
+
+def candidate_distances(indptr: IntArray, senders: IntArray, t_s: FloatArray, t0_s: float,
+                        a: FloatArray, b2: FloatArray, c: FloatArray,
+                        dst: IntArray) -> tuple[IntArray, IntArray, FloatArray]:
+    """:func:`candidate_distances_numpy` (its compiled twin, netswarm.jit, for a large pair set)."""
+    if not Twin.use(dst.shape[0]):
+        return candidate_distances_numpy(indptr, senders, t_s, t0_s, a, b2, c, dst)
+    hello_of, receiver, d2 = _candidate_distances(indptr, senders, t_s, float(t0_s), a, b2, c, dst)
+    return hello_of, receiver, d2
+
+
+def add_latencies_numpy(total_s: float, latency_s: float, counts: IntArray) -> float:
+    """``total_s`` plus ``latency_s`` times each broadcast's reception count, added one broadcast after
+    another in send order (the per-packet path's own sum, so the counters agree to the last bit)."""
+    for x in (latency_s * counts).tolist():
+        total_s += x
+    return total_s
+
+
+def _add_latencies_loop(total_s: float, latency_s: float, counts: IntArray) -> float:
+    for k in range(counts.shape[0]):
+        total_s += latency_s * counts[k]
+    return total_s
+
+
+_add_latencies = Twin(_add_latencies_loop)
+
+
+def add_latencies(total_s: float, latency_s: float, counts: IntArray) -> float:
+    """:func:`add_latencies_numpy` (its compiled twin for a period of many broadcasts)."""
+    if not Twin.use(counts.shape[0]):
+        return add_latencies_numpy(total_s, latency_s, counts)
+    return float(_add_latencies(float(total_s), float(latency_s), counts))
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm.radio.batch import Arrivals, HelloQueue, InFlight, expand_candidates, split_due
+from netswarm.radio.batch import Arrivals, HelloQueue, InFlight, add_latencies, candidate_distances, split_due
 from netswarm.radio.counters import ChannelCounters
 from netswarm.radio.csma import CarrierSense
 from netswarm.radio.delay import DelayModel
@@ -486,10 +486,8 @@ class Medium:
         m = senders.shape[0]
         ctr = self.counters
         ctr.sent += m
-        hello_of, pair = expand_candidates(pairs.indptr, senders)
-        tau = (t - pairs.t0_s).take(hello_of)
-        d2 = pairs.a.take(pair) + tau * (self._b2.take(pair) + tau * pairs.c.take(pair))
-        dst = pairs.dst.take(pair)
+        hello_of, dst, d2 = candidate_distances(pairs.indptr, senders, t, pairs.t0_s, pairs.a, self._b2,
+                                                pairs.c, pairs.dst)
         in_range = d2 <= self._range2
         hear = in_range & self._alive.take(dst)
         n_in, n_hear = int(np.count_nonzero(in_range)), int(np.count_nonzero(hear))
@@ -537,10 +535,7 @@ class Medium:
             lat = self._const_delay_s + self._airtime_s if self._airtime_s > 0.0 else self._const_delay_s
             n = counts[heard_by]
             ctr.delivered += int(dst.shape[0])
-            acc = ctr.latency_sum_s
-            for x in (lat * n).tolist():  # in send order, as each broadcast adds its own
-                acc += x
-            ctr.latency_sum_s = acc
+            ctr.latency_sum_s = add_latencies(ctr.latency_sum_s, lat, n)  # as each broadcast adds its own
             block = Arrivals(t[heard_by] + lat, np.full(heard_by.shape[0], lat), rows[heard_by], n, dst,
                              self._period)
             latency = np.full(dst.shape[0], lat)

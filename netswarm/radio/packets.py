@@ -15,6 +15,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from netswarm.jit import Twin
+
 __all__ = ["HELLO_WIDTH", "NO_HOP", "Hello", "Role", "hello_rows"]
 
 NO_HOP = -1
@@ -75,6 +77,9 @@ def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArr
     held velocity, the same arithmetic as ``WorldState.believed_position_at``); ``advertised`` (N, 13)
     holds, per robot, the fields from ``role`` to ``stretch_m`` as this period's HELLOs carry them.
     """
+    if Twin.use(senders.shape[0]):
+        return _hello_rows(t_s, senders, seqs, float(t0_s), believed_m, velocity_mps, advertised,
+                           float(advert_step))
     m = senders.shape[0]
     rows = np.empty((m, HELLO_WIDTH))
     rows[:, 0] = senders
@@ -85,3 +90,27 @@ def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArr
     rows[:, 6:HELLO_WIDTH - 1] = advertised.take(senders, axis=0)
     rows[:, HELLO_WIDTH - 1] = advert_step
     return rows
+
+
+def _hello_rows_loop(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArray[np.int64],
+                     t0_s: float, believed_m: NDArray[np.float64], velocity_mps: NDArray[np.float64],
+                     advertised: NDArray[np.float64], advert_step: float) -> NDArray[np.float64]:
+    # hello_rows' compiled twin (netswarm.jit): the same assignments, row by row.
+    m = senders.shape[0]
+    rows = np.empty((m, HELLO_WIDTH))
+    width = advertised.shape[1]
+    for k in range(m):
+        s = senders[k]
+        rows[k, 0] = s
+        rows[k, 1] = seqs[k]
+        rows[k, 2] = t_s[k]
+        dt = t_s[k] - t0_s
+        for d in range(3):
+            rows[k, 3 + d] = believed_m[s, d] + velocity_mps[s, d] * dt
+        for c in range(width):
+            rows[k, 6 + c] = advertised[s, c]
+        rows[k, HELLO_WIDTH - 1] = advert_step
+    return rows
+
+
+_hello_rows = Twin(_hello_rows_loop)

@@ -1,0 +1,60 @@
+"""Compiled twins of hot numpy functions (issue #16), and when a call uses one.
+
+A twin is a plain-Python loop over the same arithmetic as its numpy reference, in the same order, so the
+two give the same floats bit for bit (the tests compare them on random inputs, and whole runs with
+``NETSWARM_KERNELS=numpy``). Only elementwise IEEE operations (+, -, *, /, sqrt, comparisons) and sums in
+the reference's own order go into a twin: numpy's ``einsum`` and transcendental functions (``arctan``)
+choose their summation order and SIMD code per CPU, so they stay numpy on both paths.
+
+Why compile: at N = 1000 a control round is some hundred numpy calls on arrays of 10^3-10^4 elements,
+and each call's fixed cost, not its arithmetic, is most of the round. Why not always: a process's first
+twin costs about 0.3 s (importing numba, starting LLVM, loading the cached machine code), more than a
+paper-scale run (N = 30, about 300 table rows) could win back. So a call uses its twin only for arrays of
+at least :data:`MIN_SIZE` elements, and numba is imported at the first such call; smaller runs never
+load it. Both paths give the same bits, so where the line falls changes no result.
+
+``NETSWARM_KERNELS`` (read once, at import): ``numba`` (the default; the reference everywhere when
+numba is not installed) or ``numpy`` (the reference everywhere). Compiled code is cached next to the
+module (numba's ``cache=True``): only a machine's first run compiles (a few seconds).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["ENABLED", "MIN_SIZE", "Twin"]
+
+_MODE = os.environ.get("NETSWARM_KERNELS", "numba")
+if _MODE not in ("numba", "numpy"):
+    raise SystemExit(f"NETSWARM_KERNELS: must be 'numba' or 'numpy', got {_MODE!r}")
+
+# Whether twins run at all (found without importing numba: that waits for the first large call).
+ENABLED = _MODE == "numba" and importlib.util.find_spec("numba") is not None
+
+# Arrays (table rows, pairs, robots) from this size use their twin: about N = 200 robots' tables.
+MIN_SIZE = 2_000
+
+
+class Twin:
+    """The compiled twin of a numpy reference: ``loop`` compiled (or loaded from numba's on-disk cache)
+    at its first call. ``use(size)`` says whether a call on arrays of ``size`` elements should use it."""
+
+    def __init__(self, loop: Callable[..., Any]) -> None:
+        self.loop = loop
+        self._fn: Callable[..., Any] | None = None
+
+    @staticmethod
+    def use(size: int) -> bool:
+        return ENABLED and size >= MIN_SIZE
+
+    def __call__(self, *args: Any) -> Any:
+        fn = self._fn
+        if fn is None:
+            from numba import njit
+
+            # fastmath stays off: it would let LLVM reorder and fuse the arithmetic a twin repeats.
+            fn = self._fn = njit(cache=True, nogil=True, fastmath=False)(self.loop)
+        return fn(*args)

@@ -1,0 +1,146 @@
+"""The set comparisons the metrics make every control round, with their compiled twins (netswarm.jit).
+
+* :func:`component_minima`: each robot's smallest connected id in the true Rc-graph (connected fraction,
+  "ever split", member loss);
+* :func:`changed_owners`: the robots whose neighbour set differs from the last round's (eq. (9)'s u_j^i);
+* :func:`count_present`: how many true links a table holds (the table's missing-link fraction).
+
+All three are integer results, so a twin equals its numpy reference exactly by construction; the
+references (``*_numpy``) stay the definition and tests/test_metrics_sets.py compares the two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from netswarm.jit import Twin
+
+__all__ = ["changed_owners", "changed_owners_numpy", "component_minima", "component_minima_numpy",
+           "count_present", "count_present_numpy"]
+
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+def component_minima_numpy(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
+    """For every robot, the smallest id in its connected component (edges (src, dst), src sorted).
+
+    Min-label propagation with pointer jumping, all in numpy: each round a node takes the smallest label
+    among itself and its neighbours (a segmented ``minimum.reduceat`` over the sender-sorted edge list),
+    then jumps to its label's label. Robots outside ``nodes`` are singletons.
+    """
+    if not nodes.all():
+        keep = nodes[src] & nodes[dst]
+        src, dst = src[keep], dst[keep]
+    labels = np.arange(n, dtype=np.int64)
+    if src.shape[0]:
+        starts = np.flatnonzero(np.concatenate(([True], src[1:] != src[:-1])))
+        heads = src[starts]
+        while True:
+            new = labels.copy()
+            new[heads] = np.minimum(labels[heads], np.minimum.reduceat(labels[dst], starts))
+            new = new[new]
+            if np.array_equal(new, labels):
+                break
+            labels = new
+    return labels
+
+
+def _component_minima_loop(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
+    # Union-find whose root is always the smallest id of its set: the label the reference converges to.
+    parent = np.arange(n, dtype=np.int64)
+    for e in range(src.shape[0]):
+        a, b = src[e], dst[e]
+        if not (nodes[a] and nodes[b]):
+            continue
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a < b:
+            parent[b] = a
+        elif b < a:
+            parent[a] = b
+    for i in range(n):
+        r = i
+        while parent[r] != r:
+            r = parent[r]
+        parent[i] = r
+    return parent
+
+
+def changed_owners_numpy(prev_keys: IntArray, keys: IntArray, n: int) -> IntArray:
+    """Owners (sorted, unique) with a key (``owner * n + neighbour``; both lists sorted and unique) in
+    one list and not the other."""
+    changed = np.setxor1d(prev_keys, keys, assume_unique=True)
+    return np.unique(changed // n)
+
+
+def _changed_owners_loop(prev_keys: IntArray, keys: IntArray, n: int) -> IntArray:
+    out = np.empty(prev_keys.shape[0] + keys.shape[0], dtype=np.int64)
+    k = 0
+    i = j = 0
+    while i < prev_keys.shape[0] or j < keys.shape[0]:
+        if j == keys.shape[0] or (i < prev_keys.shape[0] and prev_keys[i] < keys[j]):
+            odd = prev_keys[i]
+            i += 1
+        elif i == prev_keys.shape[0] or keys[j] < prev_keys[i]:
+            odd = keys[j]
+            j += 1
+        else:
+            i += 1
+            j += 1
+            continue
+        owner = odd // n
+        if k == 0 or out[k - 1] != owner:  # the merge visits keys in order, so owners come sorted
+            out[k] = owner
+            k += 1
+    return out[:k].copy()
+
+
+def count_present_numpy(sorted_keys: IntArray, query: IntArray) -> int:
+    """How many of ``query`` (sorted) are in ``sorted_keys`` (sorted, unique)."""
+    pos = np.searchsorted(sorted_keys, query)
+    found = pos < sorted_keys.shape[0]
+    found[found] = sorted_keys[pos[found]] == query[found]
+    return int(np.count_nonzero(found))
+
+
+def _count_present_loop(sorted_keys: IntArray, query: IntArray) -> int:
+    count = 0
+    i = 0
+    for q in range(query.shape[0]):  # one merge: both lists ascend
+        while i < sorted_keys.shape[0] and sorted_keys[i] < query[q]:
+            i += 1
+        if i < sorted_keys.shape[0] and sorted_keys[i] == query[q]:
+            count += 1
+    return count
+
+
+_component_minima = Twin(_component_minima_loop)
+_changed_owners = Twin(_changed_owners_loop)
+_count_present = Twin(_count_present_loop)
+
+
+def component_minima(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
+    """:func:`component_minima_numpy` (its twin on large graphs)."""
+    if not Twin.use(src.shape[0]):
+        return component_minima_numpy(n, src, dst, nodes)
+    return _component_minima(n, src, dst, nodes)
+
+
+def changed_owners(prev_keys: IntArray, keys: IntArray, n: int) -> IntArray:
+    """:func:`changed_owners_numpy` (its twin on large tables)."""
+    if not Twin.use(keys.shape[0]):
+        return changed_owners_numpy(prev_keys, keys, n)
+    return _changed_owners(prev_keys, keys, n)
+
+
+def count_present(sorted_keys: IntArray, query: IntArray) -> int:
+    """:func:`count_present_numpy` (its twin on large tables)."""
+    if not Twin.use(query.shape[0]):
+        return count_present_numpy(sorted_keys, query)
+    return int(_count_present(sorted_keys, query))

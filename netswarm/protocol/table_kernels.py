@@ -1,0 +1,84 @@
+"""Compiled twins of the neighbour tables' flush (netswarm.jit): finding a flush's keys in the table
+index, and writing the accepted HELLOs into their slots.
+
+Both compare integers and copy numbers, so a twin equals its numpy reference exactly by construction; the
+references (``*_numpy``) are the code :meth:`NeighbourTables.flush` runs on small tables, and
+tests/test_table_kernels.py compares the two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from netswarm.jit import Twin
+
+__all__ = ["lookup", "lookup_numpy", "store_rows", "store_rows_numpy"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+def lookup_numpy(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
+    """Where each of ``keys`` (sorted, unique) goes in ``index_keys`` (sorted, unique), and whether it
+    is there already: (``searchsorted`` positions, found)."""
+    at = np.searchsorted(index_keys, keys)
+    found = at < index_keys.shape[0]
+    found[found] = index_keys[at[found]] == keys[found]
+    return at, found
+
+
+def _lookup_loop(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
+    at = np.empty(keys.shape[0], dtype=np.int64)
+    found = np.zeros(keys.shape[0], dtype=np.bool_)
+    i = 0
+    size = index_keys.shape[0]
+    for k in range(keys.shape[0]):  # one merge: both lists ascend
+        while i < size and index_keys[i] < keys[k]:
+            i += 1
+        at[k] = i
+        found[k] = i < size and index_keys[i] == keys[k]
+    return at, found
+
+
+def store_rows_numpy(store_float: FloatArray, store_int: IntArray, heard: FloatArray, slots: IntArray,
+                     rows: IntArray, fields: FloatArray, int_fields: IntArray, arrival_s: FloatArray,
+                     float_cols: IntArray) -> None:
+    """Write HELLO ``rows[k]`` into slot ``slots[k]``: the ``float_cols`` of its row of ``fields`` (the
+    Hello columns), its row of ``int_fields`` (the integer columns, converted) and its arrival time."""
+    heard[slots] = arrival_s[rows]
+    store_float[slots] = fields.take(float_cols, axis=1)[rows]
+    store_int[slots] = int_fields[rows]
+
+
+def _store_rows_loop(store_float: FloatArray, store_int: IntArray, heard: FloatArray, slots: IntArray,
+                     rows: IntArray, fields: FloatArray, int_fields: IntArray, arrival_s: FloatArray,
+                     float_cols: IntArray) -> None:
+    for k in range(slots.shape[0]):
+        s, r = slots[k], rows[k]
+        heard[s] = arrival_s[r]
+        for c in range(float_cols.shape[0]):
+            store_float[s, c] = fields[r, float_cols[c]]
+        for c in range(int_fields.shape[1]):
+            store_int[s, c] = int_fields[r, c]
+
+
+_lookup = Twin(_lookup_loop)
+_store_rows = Twin(_store_rows_loop)
+
+
+def lookup(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
+    """:func:`lookup_numpy` (its twin on large flushes)."""
+    if not Twin.use(keys.shape[0]):
+        return lookup_numpy(index_keys, keys)
+    at, found = _lookup(index_keys, keys)
+    return at, found
+
+
+def store_rows(store_float: FloatArray, store_int: IntArray, heard: FloatArray, slots: IntArray,
+               rows: IntArray, fields: FloatArray, int_fields: IntArray, arrival_s: FloatArray,
+               float_cols: IntArray) -> None:
+    """:func:`store_rows_numpy` (its twin on large flushes)."""
+    fn = _store_rows if Twin.use(slots.shape[0]) else store_rows_numpy
+    fn(store_float, store_int, heard, slots, rows, fields, int_fields, arrival_s, float_cols)

@@ -1,0 +1,70 @@
+"""netswarm.jit: when a call takes its compiled twin, and whole runs that are the same on either path."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from netswarm import jit
+from netswarm.config import load_scenario
+from netswarm.sim import RunResult, run
+from tests.twins import twins
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_call_takes_its_twin_only_from_the_size_threshold_and_only_when_enabled(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(jit, "ENABLED", True)
+    assert not jit.Twin.use(jit.MIN_SIZE - 1)
+    assert jit.Twin.use(jit.MIN_SIZE)
+    monkeypatch.setattr(jit, "ENABLED", False)
+    assert not jit.Twin.use(10 * jit.MIN_SIZE)
+
+
+def test_numpy_kernels_setting_turns_every_twin_off_and_a_bad_one_is_refused() -> None:
+    code = "import netswarm.jit as j; print(j.ENABLED)"
+    env = {**os.environ, "NETSWARM_KERNELS": "numpy"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and out.stdout.strip() == "False"
+    env["NETSWARM_KERNELS"] = "cuda"
+    bad = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode != 0
+    assert bad.stderr.strip().splitlines() == ["NETSWARM_KERNELS: must be 'numba' or 'numpy', got 'cuda'"]
+
+
+def _same_run(a: RunResult, b: RunResult) -> bool:
+    def same(x: object, y: object) -> bool:
+        return x == y or (isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y))
+
+    records = [(a.metrics.as_dict(), b.metrics.as_dict()), (asdict(a.counters), asdict(b.counters))]
+    return all(same(x, y) for ra, rb in records for x, y in zip(ra.values(), rb.values(), strict=True)) \
+        and np.array_equal(a.final_positions, b.final_positions) \
+        and np.array_equal(a.arrival_times_s, b.arrival_times_s, equal_nan=True) \
+        and a.events_processed == b.events_processed and repr(a.events) == repr(b.events)
+
+
+@pytest.mark.parametrize(("scenario", "overrides"), [
+    ("paper/fig5_line_leader.toml", {"run.max_time_s": 200.0}),
+    ("paper/fig10_obstacle_n10.toml", {"run.max_time_s": 400.0}),
+    ("paper/fig9_line_egalitarian_n5.toml", {"run.max_time_s": 200.0}),
+    ("examples/lossy_bursty.toml", {"run.max_time_s": 150.0, "faults": {
+        "gps": {"kind": "uniform", "max_m": 5.0}, "failures": [{"at_s": 40.0, "count": 2}]}}),
+])
+def test_every_twin_on_gives_the_numpy_run_bit_for_bit(scenario: str, overrides: dict[str, object]) -> None:
+    """Leader and followers, an obstacle walk, the egalitarian hierarchy, bursty loss with random latency,
+    GPS errors and failures:
+    with every call on its compiled twin (at this size they would not be), the same metrics, the same
+    protocol events and the same final positions as the numpy reference."""
+    sc = load_scenario(ROOT / "scenarios" / scenario).with_overrides(overrides)
+    with twins(True):
+        fast = run(sc, 4)
+    with twins(False):
+        reference = run(sc, 4)
+    assert _same_run(fast, reference)
