@@ -26,8 +26,8 @@ def _edges(seed: int, n_robots: int, n_edges: int) -> tuple[np.ndarray, np.ndarr
 
 @given(seed=st.integers(0, 2**32 - 1), n_robots=st.integers(1, 40), n_edges=st.integers(0, 300),
        law=st.sampled_from(list(AttractionLaw)), gain=st.sampled_from([None, 0.25, 3.0]))
-def test_twins_repeat_the_reference_forces_sums_and_statistics(seed: int, n_robots: int, n_edges: int,
-                                                               law: AttractionLaw, gain: float | None) -> None:
+def test_twins_repeat_the_reference_forces_sums_and_statistics(
+        seed: int, n_robots: int, n_edges: int, law: AttractionLaw, gain: float | None) -> None:
     owner, believed, position, _ = _edges(seed, n_robots, n_edges)
     diff = kernels._relative_positions(position, believed, owner)
     assert np.array_equal(diff, kernels.relative_positions_numpy(position, believed, owner))

@@ -58,3 +58,13 @@ def test_changed_owners_names_each_robot_whose_neighbour_set_changed_once() -> N
     assert sets.changed_owners(prev, cur, n).tolist() == [0, 3]
     assert sets._changed_owners(prev, cur, n).tolist() == [0, 3]
     assert sets._count_present(prev, cur) == sets.count_present(prev, cur) == 3
+
+
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 30), size=st.integers(0, 200))
+def test_entry_offsets_twin_gives_the_true_offsets_numpy_gives(seed: int, n: int, size: int) -> None:
+    rng = np.random.default_rng(seed)
+    position = rng.normal(0.0, 500.0, (n, 3))
+    keys = np.unique(rng.integers(0, n * n, size))
+    got = sets._entry_offsets(position, keys, n)
+    assert np.array_equal(got, sets.entry_offsets_numpy(position, keys, n))
+    assert np.array_equal(got, position[keys // n] - position[keys % n])

@@ -23,6 +23,7 @@ from netswarm.geometry.paths import Path
 from netswarm.metrics import MetricsAccumulator, RunMetrics, fold_run
 from netswarm.metrics.hierarchy import HopMetricsAccumulator
 from netswarm.metrics.obstacles import ObstacleMetricsAccumulator
+from netswarm.metrics.sets import entry_offsets
 from netswarm.radio.counters import ChannelCounters
 
 __all__ = ["RunMetricsObserver", "StepFacts"]
@@ -98,9 +99,7 @@ class RunMetricsObserver:
             self.hop.observe(f.t_s, f.hop_index, f.alive, src, dst, f.position, travelling=f.travelling)
         if not f.travelling:
             return True
-        n = self.n
-        owner, nbr = f.table_keys // n, f.table_keys % n
-        d = f.position.take(owner, axis=0) - f.position.take(nbr, axis=0)
+        d = entry_offsets(f.position, f.table_keys, self.n)
         connected = self.metrics.observe(
             alive=f.alive, src=src, dst=dst, dist=dist, near_dist=f.near_dist,
             table_keys=f.table_keys, table_age_s=f.t_s - f.table_heard_s,

@@ -1,12 +1,16 @@
-"""The set comparisons the metrics make every control round, with their compiled twins (netswarm.jit).
+"""The comparisons of tables and true links the metrics make every control round, with their compiled
+twins (netswarm.jit).
 
 * :func:`component_minima`: each robot's smallest connected id in the true Rc-graph (connected fraction,
   "ever split", member loss);
 * :func:`changed_owners`: the robots whose neighbour set differs from the last round's (eq. (9)'s u_j^i);
-* :func:`count_present`: how many true links a table holds (the table's missing-link fraction).
+* :func:`count_present`: how many true links a table holds (the table's missing-link fraction);
+* :func:`entry_offsets`: where each table entry's robot truly is, relative to the table's owner (the
+  entries out of range).
 
-All three are integer results, so a twin equals its numpy reference exactly by construction; the
-references (``*_numpy``) stay the definition and tests/test_metrics_sets.py compares the two.
+The first three are integer results and the last subtractions, so a twin equals its numpy reference
+exactly by construction; the references (``*_numpy``) stay the definition and tests/test_metrics_sets.py
+compares the two.
 """
 
 from __future__ import annotations
@@ -17,8 +21,9 @@ from numpy.typing import NDArray
 from netswarm.jit import Twin
 
 __all__ = ["changed_owners", "changed_owners_numpy", "component_minima", "component_minima_numpy",
-           "count_present", "count_present_numpy"]
+           "count_present", "count_present_numpy", "entry_offsets", "entry_offsets_numpy"]
 
+FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
@@ -120,7 +125,23 @@ def _count_present_loop(sorted_keys: IntArray, query: IntArray) -> int:
     return count
 
 
+def entry_offsets_numpy(position: FloatArray, keys: IntArray, n: int) -> FloatArray:
+    """True position of each entry's neighbour minus its owner's (keys ``owner * n + neighbour``)."""
+    owner, neighbour = keys // n, keys % n
+    return position.take(owner, axis=0) - position.take(neighbour, axis=0)
+
+
+def _entry_offsets_loop(position: FloatArray, keys: IntArray, n: int) -> FloatArray:
+    out = np.empty((keys.shape[0], 3))
+    for e in range(keys.shape[0]):
+        owner, neighbour = keys[e] // n, keys[e] % n
+        for k in range(3):
+            out[e, k] = position[owner, k] - position[neighbour, k]
+    return out
+
+
 _component_minima = Twin(_component_minima_loop)
+_entry_offsets = Twin(_entry_offsets_loop)
 _changed_owners = Twin(_changed_owners_loop)
 _count_present = Twin(_count_present_loop)
 
@@ -144,3 +165,10 @@ def count_present(sorted_keys: IntArray, query: IntArray) -> int:
     if not Twin.use(query.shape[0]):
         return count_present_numpy(sorted_keys, query)
     return int(_count_present(sorted_keys, query))
+
+
+def entry_offsets(position: FloatArray, keys: IntArray, n: int) -> FloatArray:
+    """:func:`entry_offsets_numpy` (its twin on large tables)."""
+    if not Twin.use(keys.shape[0]):
+        return entry_offsets_numpy(position, keys, n)
+    return _entry_offsets(position, keys, n)

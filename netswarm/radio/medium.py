@@ -358,7 +358,7 @@ class Medium:
         """HELLO ``seq`` of ``sender`` goes out now; it is decided at the next :meth:`catch_up`."""
         assert self.batched, "post() needs Medium.batched (set when Medium.batchable)"
         q = self._queue
-        q.t_s.append(self.env.now)
+        q.t_s.append(self.env._now)  # SimPy's clock itself: the property costs a call per HELLO
         q.sender.append(sender)
         q.seq.append(seq)
 
