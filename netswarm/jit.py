@@ -11,7 +11,8 @@ and each call's fixed cost, not its arithmetic, is most of the round. Why not al
 twin costs about 0.3 s (importing numba, starting LLVM, loading the cached machine code), more than a
 paper-scale run (N = 30, about 300 table rows) could win back. So a call uses its twin only for arrays of
 at least :data:`MIN_SIZE` elements, and numba is imported at the first such call; smaller runs never
-load it. Both paths give the same bits, so where the line falls changes no result.
+load it. Once it is loaded, arrays from :data:`MIN_SIZE_LOADED` elements take their twins too. Both paths
+give the same bits, so where the line falls changes no result.
 
 ``NETSWARM_KERNELS`` (read once, at import): ``numba`` (the default; the reference everywhere when
 numba is not installed) or ``numpy`` (the reference everywhere). Compiled code is cached next to the
@@ -25,7 +26,7 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["ENABLED", "MIN_SIZE", "Twin"]
+__all__ = ["ENABLED", "MIN_SIZE", "MIN_SIZE_LOADED", "Twin"]
 
 _MODE = os.environ.get("NETSWARM_KERNELS", "numba")
 if _MODE not in ("numba", "numpy"):
@@ -36,6 +37,10 @@ ENABLED = _MODE == "numba" and importlib.util.find_spec("numba") is not None
 
 # Arrays (table rows, pairs, robots) from this size use their twin: about N = 200 robots' tables.
 MIN_SIZE = 2_000
+# Once a twin has run in this process (numba's start is paid), arrays from this size use theirs too:
+# a period's HELLOs (N / 2 at 1 Hz) are below MIN_SIZE long after the tables are above it.
+MIN_SIZE_LOADED = 256
+_loaded = False
 
 
 class Twin:
@@ -48,13 +53,15 @@ class Twin:
 
     @staticmethod
     def use(size: int) -> bool:
-        return ENABLED and size >= MIN_SIZE
+        return ENABLED and (size >= MIN_SIZE or (_loaded and size >= MIN_SIZE_LOADED))
 
     def __call__(self, *args: Any) -> Any:
         fn = self._fn
         if fn is None:
+            global _loaded
             from numba import njit
 
             # fastmath stays off: it would let LLVM reorder and fuse the arithmetic a twin repeats.
             fn = self._fn = njit(cache=True, nogil=True, fastmath=False)(self.loop)
+            _loaded = True
         return fn(*args)

@@ -19,13 +19,26 @@ from tests.twins import twins
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_a_call_takes_its_twin_only_from_the_size_threshold_and_only_when_enabled(
+def test_a_call_takes_its_twin_from_the_size_threshold_lower_once_numba_is_loaded_and_only_when_enabled(
         monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(jit, "ENABLED", True)
+    monkeypatch.setattr(jit, "_loaded", False)
     assert not jit.Twin.use(jit.MIN_SIZE - 1)
     assert jit.Twin.use(jit.MIN_SIZE)
+    monkeypatch.setattr(jit, "_loaded", True)
+    assert jit.Twin.use(jit.MIN_SIZE_LOADED) and not jit.Twin.use(jit.MIN_SIZE_LOADED - 1)
     monkeypatch.setattr(jit, "ENABLED", False)
     assert not jit.Twin.use(10 * jit.MIN_SIZE)
+
+
+def test_small_runs_never_load_numba() -> None:
+    """A paper-scale run (N = 30) stays on the numpy reference: numba's start would cost it more
+    than its twins save."""
+    code = ("import sys; from netswarm.config import parse_scenario; from netswarm.sim import run; "
+            "run(parse_scenario({'swarm': {'n_robots': 30}, 'run': {'max_time_s': 60.0}}), 1); "
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_numpy_kernels_setting_turns_every_twin_off_and_a_bad_one_is_refused() -> None:
