@@ -64,3 +64,14 @@ def test_tables_flushed_through_the_twins_hold_what_numpy_flushes_hold(seed: int
         views = [t.view() for t in tables]
         for name in ("owner", "neighbour", "position", "heard_at_s", "seq", "hop_index", "stretch_m"):
             assert np.array_equal(getattr(views[0], name), getattr(views[1], name)), name
+
+
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 30))
+def test_expand_arrivals_twin_spreads_hellos_over_receivers_as_numpy_does(seed: int, m: int) -> None:
+    rng = np.random.default_rng(seed)
+    fields = rng.uniform(0.0, 40.0, (m, HELLO_WIDTH))
+    counts = rng.integers(0, 5, m)
+    receivers = rng.integers(0, 40, int(counts.sum()))
+    args = (fields, counts, receivers, 40, np.array([1, 6, 9]), 0, 1 << 24)
+    got, want = tk._expand_arrivals(*args), tk.expand_arrivals_numpy(*args)
+    assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))

@@ -207,20 +207,15 @@ class NeighbourTables:
             receivers = np.concatenate([b[3] for b in blocks])
         if receivers.shape[0] == 0:
             return TableChanges(_EMPTY_I, 0, 0, _EMPTY_I, _EMPTY_F)
-        n = self.n
-        m = int(counts.shape[0])
-        item_of = np.repeat(np.arange(m), counts)
         # The integer fields converted once per HELLO (a HELLO has several receivers); seq among them.
-        int_fields = fields.take(_INT_COLS, axis=1).astype(np.int64)
-        seq_item = int_fields[:, _I_SEQ]
-        if int(seq_item.max()) >= _SEQ_SPAN:
+        item_of, int_fields, keys, seq, sort_key = table_kernels.expand_arrivals(
+            fields, counts, receivers, self.n, _INT_COLS, _I_SEQ, _SEQ_SPAN)
+        if int(int_fields[:, _I_SEQ].max()) >= _SEQ_SPAN:
             raise OverflowError(f"HELLO sequence number beyond {_SEQ_SPAN - 1}")
-        keys = receivers * n + np.repeat(fields[:, 0].astype(np.int64), counts)
-        seq = np.repeat(seq_item, counts)
         # Newest seq per key; a duplicate of the same seq keeps the earlier arrival, as applying the
         # arrivals one by one would (the second copy is not newer, so it changes nothing). One stable
         # sort on (key ascending, seq descending): the first row of each key's run is the winner.
-        order = _stable_argsort(keys * _SEQ_SPAN + (_SEQ_SPAN - 1 - seq))
+        order = _stable_argsort(sort_key)
         ks = keys[order]
         pick = order[np.flatnonzero(np.concatenate(([True], ks[1:] != ks[:-1])))]
         ukeys = keys[pick]  # sorted, unique

@@ -1,5 +1,5 @@
-"""Compiled twins of the neighbour tables' flush (netswarm.jit): finding a flush's keys in the table
-index, and writing the accepted HELLOs into their slots.
+"""Compiled twins of the neighbour tables' flush (netswarm.jit): spreading a flush's HELLOs over their
+receivers, finding the keys in the table index, and writing the accepted HELLOs into their slots.
 
 Both compare integers and copy numbers, so a twin equals its numpy reference exactly by construction; the
 references (``*_numpy``) are the code :meth:`NeighbourTables.flush` runs on small tables, and
@@ -13,11 +13,51 @@ from numpy.typing import NDArray
 
 from netswarm.jit import Twin
 
-__all__ = ["lookup", "lookup_numpy", "store_rows", "store_rows_numpy"]
+__all__ = ["expand_arrivals", "expand_arrivals_numpy", "lookup", "lookup_numpy", "store_rows",
+           "store_rows_numpy"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
+
+
+def expand_arrivals_numpy(fields: FloatArray, counts: IntArray, receivers: IntArray, n: int,
+                          int_cols: IntArray, seq_col: int,
+                          span: int) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:
+    """HELLO k (row k of ``fields``, the Hello columns; column 0 the sender) reached the next ``counts[k]``
+    of ``receivers``. Per reception: its HELLO, table key (receiver * n + sender), sequence number and
+    sort key (key ascending, seq descending, for seq below ``span``); and per HELLO its integer columns
+    ``int_cols`` converted (``seq_col`` among them). Returns (HELLO, int fields, key, seq, sort key)."""
+    item_of = np.repeat(np.arange(counts.shape[0]), counts)
+    int_fields = fields.take(int_cols, axis=1).astype(np.int64)
+    keys = receivers * n + np.repeat(fields[:, 0].astype(np.int64), counts)
+    seq = np.repeat(int_fields[:, seq_col], counts)
+    return item_of, int_fields, keys, seq, keys * span + (span - 1 - seq)
+
+
+def _expand_arrivals_loop(fields: FloatArray, counts: IntArray, receivers: IntArray, n: int,
+                          int_cols: IntArray, seq_col: int,
+                          span: int) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:
+    m = counts.shape[0]
+    size = receivers.shape[0]
+    int_fields = np.empty((m, int_cols.shape[0]), dtype=np.int64)
+    item_of = np.empty(size, dtype=np.int64)
+    keys = np.empty(size, dtype=np.int64)
+    seq = np.empty(size, dtype=np.int64)
+    sort_key = np.empty(size, dtype=np.int64)
+    r = 0
+    for k in range(m):
+        for c in range(int_cols.shape[0]):
+            int_fields[k, c] = np.int64(fields[k, int_cols[c]])
+        sender = np.int64(fields[k, 0])
+        s = int_fields[k, seq_col]
+        for _ in range(counts[k]):
+            item_of[r] = k
+            keys[r] = receivers[r] * n + sender
+            seq[r] = s
+            sort_key[r] = keys[r] * span + (span - 1 - s)
+            r += 1
+    return item_of, int_fields, keys, seq, sort_key
 
 
 def lookup_numpy(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
@@ -64,8 +104,17 @@ def _store_rows_loop(store_float: FloatArray, store_int: IntArray, heard: FloatA
             store_int[s, c] = int_fields[r, c]
 
 
+_expand_arrivals = Twin(_expand_arrivals_loop)
 _lookup = Twin(_lookup_loop)
 _store_rows = Twin(_store_rows_loop)
+
+
+def expand_arrivals(fields: FloatArray, counts: IntArray, receivers: IntArray, n: int, int_cols: IntArray,
+                    seq_col: int, span: int) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:
+    """:func:`expand_arrivals_numpy` (its twin on large flushes)."""
+    fn = _expand_arrivals if Twin.use(receivers.shape[0]) else expand_arrivals_numpy
+    item_of, int_fields, keys, seq, sort_key = fn(fields, counts, receivers, n, int_cols, seq_col, span)
+    return item_of, int_fields, keys, seq, sort_key
 
 
 def lookup(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
