@@ -175,6 +175,50 @@ def fig9(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
+def _span(values: list[tuple[float, bool]], digits: int, unit: str = "") -> str:
+    """``lo to hi | clear/cells`` of (cell mean, CI clear of zero) pairs."""
+    if not values:
+        return "— | —"
+    means = [v for v, _ in values]
+    clear = sum(1 for _, c in values if c)
+    return f"{min(means):+.{digits}f}{unit} to {max(means):+.{digits}f}{unit} | {clear}/{len(values)}"
+
+
+def _ended(h: list[Row], e: list[Row], pred: Callable[[Row], bool]) -> str:
+    return f"{_count(h, pred)}/{len(h)} / {_count(e, pred)}/{len(e)}"
+
+
+def fig9_claims(rows: list[Row]) -> str:
+    """Fig. 9's claims by channel and N, over the three paths: the range of the cells' T saved, L saved
+    (egalitarian minus hierarchical) and E_ff gain (hierarchical over egalitarian - 1), each over the
+    runs in which every robot arrived, with the number of cells whose 95 % CI is clear of zero; and how
+    the runs ended (every robot arrived, ``run.max_time_s`` reached, members lost)."""
+    out = ["| channel | N | paths | T saved (s) | clear | L saved (m) | clear | E_ff gain | clear "
+           "| all arrived h / e | time limit h / e | member loss h / e (runs) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    cells = _cells(rows, _n, lambda r: _p(r, "leader.strategy"))
+    for ch in CHANNELS:
+        for n in sorted({k[1] for k in cells if k[0] == ch}):
+            h, e = cells[(ch, n, "hierarchical")], cells[(ch, n, "egalitarian")]
+            saved: dict[str, list[tuple[float, bool]]] = defaultdict(list)
+            for path in PATHS:
+                hd = [r for r in h if _path(r) == path and r["arrived_fraction"] == 1.0]
+                ed = [r for r in e if _path(r) == path and r["arrived_fraction"] == 1.0]
+                if not hd or not ed:
+                    continue
+                for metric in ("travel_time_s", "travel_distance_m"):
+                    d = diff_ci(_est(ed, metric), _est(hd, metric))
+                    saved[metric].append((d.mean, abs(d.mean) > d.ci))
+                rel, ci = _ratio_ci(_est(hd, "travel_efficiency"), _est(ed, "travel_efficiency"))
+                saved["gain"].append((100 * rel, abs(rel) > ci))
+            lost = " / ".join(str(_count(c, lambda r: r["member_loss"] > 0)) for c in (h, e))
+            out.append(f"| {ch} | {n} | {len(saved['gain'])} | {_span(saved['travel_time_s'], 0)} "
+                       f"| {_span(saved['travel_distance_m'], 0)} | {_span(saved['gain'], 0, ' %')} "
+                       f"| {_ended(h, e, lambda r: r['arrived_fraction'] == 1.0)} "
+                       f"| {_ended(h, e, lambda r: bool(r['timed_out']))} | {lost} |")
+    return "\n".join(out)
+
+
 def fig10b(rows: list[Row]) -> str:
     out = ["| channel | D (m) | N | runs | E_oa walker | E_oa whole swarm | runs with E_oa | inside (max) "
            "| member loss (max) | all arrived |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -209,7 +253,7 @@ def fig13a(rows: list[Row]) -> str:
 
 
 TABLES = (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11), ("fig9", fig9),
-          ("fig10b", fig10b), ("fig13a", fig13a))
+          ("fig9", fig9_claims), ("fig10b", fig10b), ("fig13a", fig13a))
 
 
 def main(argv: list[str] | None = None) -> int:
