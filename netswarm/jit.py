@@ -1,8 +1,8 @@
 """Compiled twins of hot numpy functions (issue #16), and when a call uses one.
 
 A twin is a plain-Python loop over the same arithmetic as its numpy reference, in the same order, so the
-two give the same floats bit for bit (the tests compare them on random inputs, and whole runs with
-``NETSWARM_KERNELS=numpy``). Only elementwise IEEE operations (+, -, *, /, sqrt, comparisons) and sums in
+two give the same floats bit for bit (the tests compare them on random inputs, and whole runs with every
+call forced onto its twin against runs on numpy alone). Only elementwise IEEE operations (+, -, *, /, sqrt, comparisons) and sums in
 the reference's own order go into a twin: numpy's ``einsum`` and transcendental functions (``arctan``)
 choose their summation order and SIMD code per CPU, so they stay numpy on both paths.
 
