@@ -2,9 +2,10 @@
 
 A twin is a plain-Python loop over the same arithmetic as its numpy reference, in the same order, so the
 two give the same floats bit for bit (the tests compare them on random inputs, and whole runs with every
-call forced onto its twin against runs on numpy alone). Only elementwise IEEE operations (+, -, *, /, sqrt, comparisons) and sums in
-the reference's own order go into a twin: numpy's ``einsum`` and transcendental functions (``arctan``)
-choose their summation order and SIMD code per CPU, so they stay numpy on both paths.
+call forced onto its twin against runs on numpy alone). Only elementwise IEEE operations (+, -, *, /,
+sqrt, comparisons) and sums in the reference's own order go into a twin: numpy's ``einsum`` and
+transcendental functions (``arctan``) choose their summation order and SIMD code per CPU, so they stay
+numpy on both paths.
 
 Why compile: at N = 1000 a control round is some hundred numpy calls on arrays of 10^3-10^4 elements,
 and each call's fixed cost, not its arithmetic, is most of the round. Why not always: a process's first

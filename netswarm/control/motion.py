@@ -56,12 +56,13 @@ def advance_waypoints(position: FloatArray, next_index: IntArray, waypoints: Flo
         cand = np.flatnonzero(idx < last)
         if cand.shape[0] == 0:
             break
-        target = waypoints[idx[cand]]
-        offset = position[cand] - target
+        at = idx.take(cand)
+        target = waypoints.take(at, axis=0)
+        offset = position.take(cand, axis=0) - target
         visited = np.einsum("ij,ij->i", offset, offset) <= radius_m * radius_m
         if rule is WaypointRule.PASSED:
             # Within radius_m of the plane through P_{i+1} perpendicular to P_i P_{i+1}, or beyond it.
-            seg = target - waypoints[idx[cand] - 1]
+            seg = target - waypoints.take(at - 1, axis=0)
             seg_len = np.sqrt(np.einsum("ij,ij->i", seg, seg))
             visited |= np.einsum("ij,ij->i", offset, seg) >= -radius_m * seg_len
         if not visited.any():
@@ -145,7 +146,9 @@ class LeaderlessController:
             all_travel = any_travel = travelling
             travelling = np.full(n, travelling)
         else:
-            travelling = np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
+            if not (isinstance(travelling, np.ndarray) and travelling.dtype == np.bool_
+                    and travelling.shape == (n,)):  # the run's own flags pass as they are
+                travelling = np.broadcast_to(np.asarray(travelling, dtype=bool), (n,))
             all_travel = bool(travelling.all())
             any_travel = all_travel or bool(travelling.any())
         wp = self.path.waypoints
@@ -191,9 +194,10 @@ class LeaderlessController:
             newly = self._arrivals(believed, view, dist, active & travelling)
             nxt = self.next_waypoint[guided]
             if m.lateral_gain >= 1.0:
-                f_g[guided] = guidance_force(believed[guided], wp[nxt], m.guidance_cap_m)
+                f_g[guided] = guidance_force(believed[guided], wp.take(nxt, axis=0), m.guidance_cap_m)
             else:
-                f_g[guided] = lane_guidance_force(believed[guided], wp[nxt - 1], wp[nxt], m.lateral_gain,
+                f_g[guided] = lane_guidance_force(believed[guided], wp.take(nxt - 1, axis=0),
+                                                  wp.take(nxt, axis=0), m.lateral_gain,
                                                   m.guidance_cap_m)
             self._bound_ratios()
             self._scale_guidance(f_g, view)
