@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -59,9 +60,16 @@ class Twin:
     def __call__(self, *args: Any) -> Any:
         fn = self._fn
         if fn is None:
-            global _loaded
-            from numba import njit
-
+            global _loaded, ENABLED
+            try:
+                from numba import njit
+            except ImportError as err:
+                # Installed but unusable (say, built for another numpy): this call runs the loop as
+                # plain Python, the same arithmetic, and every later call takes its numpy reference.
+                ENABLED = False
+                warnings.warn(f"numba cannot be imported ({err}); netswarm uses its numpy code",
+                              RuntimeWarning, stacklevel=2)
+                return self.loop(*args)
             # fastmath stays off: it would let LLVM reorder and fuse the arithmetic a twin repeats.
             fn = self._fn = njit(cache=True, nogil=True, fastmath=False)(self.loop)
             _loaded = True

@@ -31,6 +31,28 @@ def test_a_call_takes_its_twin_from_the_size_threshold_lower_once_numba_is_loade
     assert not jit.Twin.use(10 * jit.MIN_SIZE)
 
 
+def test_a_numba_that_cannot_be_imported_falls_back_to_numpy_with_the_same_answer(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import builtins
+
+    from netswarm.metrics import sets
+
+    real_import = builtins.__import__
+
+    def no_numba(name: str, *args: object, **kwargs: object) -> object:
+        if name == "numba":
+            raise ImportError("numba built for another numpy")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_numba)
+    monkeypatch.setattr(jit, "ENABLED", True)
+    twin = jit.Twin(sets._count_present_loop)
+    keys = np.arange(0, 40, 2)
+    with pytest.warns(RuntimeWarning, match="numba cannot be imported"):
+        assert twin(keys, np.arange(10)) == sets.count_present_numpy(keys, np.arange(10)) == 5
+    assert not jit.ENABLED and not jit.Twin.use(10 * jit.MIN_SIZE)
+
+
 def test_small_runs_never_load_numba() -> None:
     """A paper-scale run (N = 30) stays on the numpy reference: numba's start would cost it more
     than its twins save."""
