@@ -1,4 +1,4 @@
-"""The two remedies for the paper's leader case against its own rules, on the same seeds
+"""The remedies for the paper's leader case (each alone, and both) against its own rules, on the same seeds
 (:mod:`netswarm.analysis.remedies`), printed as Markdown from a directory of stores::
 
     python analysis/leader_remedies.py out/figs > /tmp/remedies.md

@@ -1,8 +1,9 @@
 """The two remedies for the paper's leader case against its own rules, on the same seeds (issue #12).
 
 Fig. 9's 100-seed store (``fig9.sqlite``) holds the hierarchical runs under the paper's rules; the
-stores of ``scenarios/sweeps/follower_stop.toml`` and ``leader_beta.toml`` hold the same scenarios and
-seeds with ``leader.follower_stop = "settled"`` and ``leader.leader_beta_min = 1.0``. Each remedy's run
+stores of ``scenarios/sweeps/follower_stop.toml``, ``leader_beta.toml`` and ``both_remedies.toml`` hold
+the same scenarios and seeds with ``leader.follower_stop = "settled"``, ``leader.leader_beta_min = 1.0``
+and both. Each remedy's run
 is paired with the paper-rule run of the same channel, path, N and seed, and the table says, per
 channel and N, how many pairs there are, how many repeat every motion metric (the remedy never acted),
 how many runs had every robot arrive under each rule, the worst completion time, and the mean T with
@@ -21,7 +22,8 @@ from netswarm.analysis.stats import Row, isnan_value, mean_ci, p
 
 __all__ = ["REMEDIES", "table"]
 
-REMEDIES = (("follower_stop", 'follower_stop = "settled"'), ("leader_beta", "leader_beta_min = 1.0"))
+REMEDIES = (("follower_stop", 'follower_stop = "settled"'), ("leader_beta", "leader_beta_min = 1.0"),
+            ("both_remedies", 'follower_stop = "settled" and leader_beta_min = 1.0'))
 # The motion metrics a run is compared on (identical pairs: the remedy changed nothing).
 SAME = ("arrived_fraction", "travel_time_s", "completion_time_s", "travel_distance_m", "member_loss",
         "leader_front_s", "connected_fraction", "sim_time_s")
