@@ -11,9 +11,10 @@ Why compile: at N = 1000 a control round is some hundred numpy calls on arrays o
 and each call's fixed cost, not its arithmetic, is most of the round. Why not always: a process's first
 twin costs about 0.3 s (importing numba, starting LLVM, loading the cached machine code), more than a
 paper-scale run (N = 30, about 300 table rows) could win back. So a call uses its twin only for arrays of
-at least :data:`MIN_SIZE` elements, and numba is imported at the first such call; smaller runs never
-load it. Once it is loaded, arrays from :data:`MIN_SIZE_LOADED` elements take their twins too. Both paths
-give the same bits, so where the line falls changes no result.
+at least :data:`MIN_SIZE` elements, in a run that expects at least :data:`MIN_WORK` robot-rounds
+(:func:`expect_work`), and numba is imported at the first such call; smaller and shorter runs never load
+it. Once it is loaded, arrays from :data:`MIN_SIZE_LOADED` elements take their twins, in any run. Both
+paths give the same bits, so where the lines fall changes no result.
 
 ``NETSWARM_KERNELS`` (read once, at import): ``numba`` (the default; the reference everywhere when
 numba is not installed) or ``numpy`` (the reference everywhere). Compiled code is cached next to the
@@ -28,7 +29,7 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["ENABLED", "MIN_SIZE", "MIN_SIZE_LOADED", "Twin"]
+__all__ = ["ENABLED", "MIN_SIZE", "MIN_SIZE_LOADED", "MIN_WORK", "Twin", "expect_work"]
 
 _MODE = os.environ.get("NETSWARM_KERNELS", "numba")
 if _MODE not in ("numba", "numpy"):
@@ -43,6 +44,17 @@ MIN_SIZE = 2_000
 # a period's HELLOs (N / 2 at 1 Hz) are below MIN_SIZE long after the tables are above it.
 MIN_SIZE_LOADED = 256
 _loaded = False
+# Robot-rounds (robots x control rounds) a run must expect before it loads numba: below this the start
+# costs more than the twins save (about 1 us a robot-round at N = 1000, 0.6 us at N = 10,000; measured).
+MIN_WORK = 400_000
+_worth_loading = True
+
+
+def expect_work(robot_rounds: float) -> None:
+    """The run starting now expects ``robot_rounds`` (robots x control rounds, at most): whether it may
+    load numba for its twins. Twins already loaded stay in use either way."""
+    global _worth_loading
+    _worth_loading = robot_rounds >= MIN_WORK
 
 
 class Twin:
@@ -55,7 +67,9 @@ class Twin:
 
     @staticmethod
     def use(size: int) -> bool:
-        return ENABLED and (size >= MIN_SIZE or (_loaded and size >= MIN_SIZE_LOADED))
+        if not ENABLED:
+            return False
+        return size >= MIN_SIZE_LOADED if _loaded else (_worth_loading and size >= MIN_SIZE)
 
     def __call__(self, *args: Any) -> Any:
         fn = self._fn

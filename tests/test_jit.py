@@ -19,16 +19,20 @@ from tests.twins import twins
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_a_call_takes_its_twin_from_the_size_threshold_lower_once_numba_is_loaded_and_only_when_enabled(
+def test_a_call_takes_its_twin_from_the_size_threshold_in_long_runs_or_once_numba_is_loaded_if_enabled(
         monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(jit, "ENABLED", True)
     monkeypatch.setattr(jit, "_loaded", False)
+    jit.expect_work(jit.MIN_WORK)
     assert not jit.Twin.use(jit.MIN_SIZE - 1)
     assert jit.Twin.use(jit.MIN_SIZE)
-    monkeypatch.setattr(jit, "_loaded", True)
+    jit.expect_work(jit.MIN_WORK - 1)  # a short run: not worth loading numba for
+    assert not jit.Twin.use(10 * jit.MIN_SIZE)
+    monkeypatch.setattr(jit, "_loaded", True)  # loaded already: any run takes its twins
     assert jit.Twin.use(jit.MIN_SIZE_LOADED) and not jit.Twin.use(jit.MIN_SIZE_LOADED - 1)
     monkeypatch.setattr(jit, "ENABLED", False)
     assert not jit.Twin.use(10 * jit.MIN_SIZE)
+    jit.expect_work(jit.MIN_WORK)
 
 
 def test_a_numba_that_cannot_be_imported_falls_back_to_numpy_with_the_same_answer(
@@ -53,14 +57,19 @@ def test_a_numba_that_cannot_be_imported_falls_back_to_numpy_with_the_same_answe
     assert not jit.ENABLED and not jit.Twin.use(10 * jit.MIN_SIZE)
 
 
-def test_small_runs_never_load_numba() -> None:
-    """A paper-scale run (N = 30) stays on the numpy reference: numba's start would cost it more
-    than its twins save."""
-    code = ("import sys; from netswarm.config import parse_scenario; from netswarm.sim import run; "
-            "run(parse_scenario({'swarm': {'n_robots': 30}, 'run': {'max_time_s': 60.0}}), 1); "
+@pytest.mark.parametrize(("n", "max_time_s", "loads"), [(30, 60.0, False), (1000, 20.0, False),
+                                                       (1000, 300.0, True)])
+def test_only_runs_large_and_long_enough_load_numba(n: int, max_time_s: float, loads: bool) -> None:
+    """A paper-scale run (N = 30) and a short large one (N = 1000 for 20 s, 40,000 robot-rounds) stay on
+    the numpy reference: numba's start would cost them more than their twins save. A long large one
+    (600,000 robot-rounds) loads it."""
+    # The first 20 s of each: the expected work is the scenario's (robots x rounds up to max_time_s).
+    code = ("import sys; from netswarm.config import parse_scenario; from netswarm import Simulation; "
+            f"Simulation(parse_scenario({{'swarm': {{'n_robots': {n}, 'deployment': 'lattice'}}, "
+            f"'run': {{'max_time_s': {max_time_s}, 'init_min_s': 1.0}}}}), 1).run(until_s=20.0); "
             "print('numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
-    assert out.stdout.strip() == "False"
+    assert out.stdout.strip() == str(loads)
 
 
 def test_numpy_kernels_setting_turns_every_twin_off_and_a_bad_one_is_refused() -> None:

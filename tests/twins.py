@@ -11,9 +11,9 @@ from netswarm import jit
 @contextmanager
 def twins(on: bool) -> Iterator[None]:
     """``on``: every call uses its twin, however small its arrays; off: the numpy reference everywhere."""
-    saved = jit.ENABLED, jit.MIN_SIZE, jit.MIN_SIZE_LOADED
-    jit.ENABLED, jit.MIN_SIZE, jit.MIN_SIZE_LOADED = on, 0, 0
+    saved = jit.ENABLED, jit.MIN_SIZE, jit.MIN_SIZE_LOADED, jit.MIN_WORK
+    jit.ENABLED, jit.MIN_SIZE, jit.MIN_SIZE_LOADED, jit.MIN_WORK = on, 0, 0, 0
     try:
         yield
     finally:
-        jit.ENABLED, jit.MIN_SIZE, jit.MIN_SIZE_LOADED = saved
+        jit.ENABLED, jit.MIN_SIZE, jit.MIN_SIZE_LOADED, jit.MIN_WORK = saved
