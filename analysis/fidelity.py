@@ -60,6 +60,11 @@ def _est(rows: list[Row], metric: str) -> Estimate:
     return mean_ci(r.get(metric) for r in rows)
 
 
+def _completed(rows: list[Row], path: str | None = None) -> list[Row]:
+    """The runs (on ``path``, if given) in which every robot arrived: those T, L and E_ff are defined for."""
+    return [r for r in rows if r["arrived_fraction"] == 1.0 and (path is None or _path(r) == path)]
+
+
 def _ratio_ci(a: Estimate, b: Estimate) -> tuple[float, float]:
     """a / b - 1 and the half-width of its 95 % CI (first-order: the CI of a - b over b)."""
     d = diff_ci(a, b)
@@ -159,8 +164,7 @@ def fig9(rows: list[Row]) -> str:
             for n in sorted({k[2] for k in cells if k[0] == ch and k[1] == path}):
                 h, e = cells[(ch, path, n, "hierarchical")], cells[(ch, path, n, "egalitarian")]
                 # motion metrics over the runs in which every robot arrived (undefined otherwise)
-                hd = [r for r in h if r["arrived_fraction"] == 1.0]
-                ed = [r for r in e if r["arrived_fraction"] == 1.0]
+                hd, ed = _completed(h), _completed(e)
                 th, te = _est(hd, "travel_time_s"), _est(ed, "travel_time_s")
                 lh, le = _est(hd, "travel_distance_m"), _est(ed, "travel_distance_m")
                 fh, fe = _est(hd, "travel_efficiency"), _est(ed, "travel_efficiency")
@@ -202,8 +206,7 @@ def fig9_claims(rows: list[Row]) -> str:
             h, e = cells[(ch, n, "hierarchical")], cells[(ch, n, "egalitarian")]
             saved: dict[str, list[tuple[float, bool]]] = defaultdict(list)
             for path in PATHS:
-                hd = [r for r in h if _path(r) == path and r["arrived_fraction"] == 1.0]
-                ed = [r for r in e if _path(r) == path and r["arrived_fraction"] == 1.0]
+                hd, ed = _completed(h, path), _completed(e, path)
                 if not hd or not ed:
                     continue
                 for metric in ("travel_time_s", "travel_distance_m"):

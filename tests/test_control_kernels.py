@@ -32,8 +32,8 @@ def test_twins_repeat_the_reference_forces_sums_and_statistics(
     diff = kernels._relative_positions(position, believed, owner)
     assert np.array_equal(diff, kernels.relative_positions_numpy(position, believed, owner))
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    ref_a, ref_r = forces.pair_forces(believed[owner], position, desired_m=80.0, range_m=120.0,
-                                      repulsion_m3=2e4, law=law, spring_gain=gain, diff=diff, dist=dist)
+    ref_a, ref_r = forces.edge_pair_forces(diff, dist, desired_m=80.0, range_m=120.0, repulsion_m3=2e4,
+                                           law=law, spring_gain=gain)
     spring = law is not AttractionLaw.PAPER
     f_a, f_r = kernels._edge_forces(diff, dist, 80.0, 2e4, forces.repulsion_floor(80.0, 2e4), spring,
                                     forces.spring_gain_for(80.0, 120.0, gain) if spring else 0.0)

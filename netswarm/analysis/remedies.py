@@ -1,13 +1,13 @@
-"""The two remedies for the paper's leader case against its own rules, on the same seeds (issue #12).
+"""The remedies for the paper's leader case, alone and together, against its own rules on the same seeds
+(issue #12).
 
 Fig. 9's 100-seed store (``fig9.sqlite``) holds the hierarchical runs under the paper's rules; the
 stores of ``scenarios/sweeps/follower_stop.toml``, ``leader_beta.toml`` and ``both_remedies.toml`` hold
 the same scenarios and seeds with ``leader.follower_stop = "settled"``, ``leader.leader_beta_min = 1.0``
-and both. Each remedy's run
-is paired with the paper-rule run of the same channel, path, N and seed, and the table says, per
-channel and N, how many pairs there are, how many repeat every motion metric (the remedy never acted),
-how many runs had every robot arrive under each rule, the worst completion time, and the mean T with
-its t-based CI over the runs in which every robot arrived::
+and both. Each remedy's run is paired with the paper-rule run of the same channel, path, N and seed,
+and the table says, per channel and N, how many pairs there are, how many repeat every motion metric
+(the remedy never acted), how many runs had every robot arrive under each rule, the worst completion
+time, and the mean T with its t-based CI over the runs in which every robot arrived::
 
     python analysis/leader_remedies.py out/figs > /tmp/remedies.md
 """

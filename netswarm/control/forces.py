@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from netswarm.config import AttractionLaw
 
 __all__ = [
+    "edge_pair_forces",
     "guidance_force",
     "pair_forces",
     "repulsion_floor",
@@ -72,17 +73,24 @@ def lane_guidance_force(position: FloatArray, start: FloatArray, target: FloatAr
 
 
 def pair_forces(own: FloatArray, other: FloatArray, *, desired_m: float, range_m: float,
-                repulsion_m3: float, law: AttractionLaw, spring_gain: float | None = None,
-                diff: FloatArray | None = None,
-                dist: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+                repulsion_m3: float, law: AttractionLaw,
+                spring_gain: float | None = None) -> tuple[FloatArray, FloatArray]:
     """Eqs. (2)-(3) per edge: (attractive, repulsive) force on the owner, each (E, 3).
 
     Exactly one of the two is non-zero for an edge (the paper: "only one of these virtual forces acts at
     a given time"); coincident robots (D = 0) exert nothing, since no direction is defined.
     """
-    if diff is None or dist is None:  # the caller may pass ``other - own`` and its norms it already has
-        diff = np.asarray(other - own, dtype=float)
-        dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    diff = np.asarray(other - own, dtype=float)
+    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    return edge_pair_forces(diff, dist, desired_m=desired_m, range_m=range_m, repulsion_m3=repulsion_m3,
+                            law=law, spring_gain=spring_gain)
+
+
+def edge_pair_forces(diff: FloatArray, dist: FloatArray, *, desired_m: float, range_m: float,
+                     repulsion_m3: float, law: AttractionLaw,
+                     spring_gain: float | None = None) -> tuple[FloatArray, FloatArray]:
+    """:func:`pair_forces` for edges whose ``other - own`` (``diff``) and its norms (``dist``) the caller
+    already has (the controller computes them once for the forces, Avr/SD and stopping)."""
     safe = np.where(dist > 0.0, dist, 1.0)
     unit = diff / safe[:, None]
     # Closer than a millimetre, the repulsion is held at its 1 mm value: finite, still enormous.

@@ -1,7 +1,7 @@
 """Compiled twins of the control round's per-edge maths (netswarm.jit): eqs. (2)-(3) per edge, the sums
 of eq. (4) by owner, and Table II's Avr(i)/SD(i), and the table rows' relative positions they all start from.
 
-Each twin repeats its numpy reference operation for operation (``control.forces.pair_forces``,
+Each twin repeats its numpy reference operation for operation (``control.forces.edge_pair_forces``,
 ``control.forces.sum_by_owner``, ``control.adaptive.neighbour_distance_stats``). The module's public
 functions call the twin on large arrays and the reference otherwise (``netswarm.jit``), so callers never
 choose. The references stay the definition; tests/test_control_kernels.py holds the twins to them bit
@@ -110,10 +110,10 @@ def relative_positions(position: FloatArray, believed: FloatArray, owner: IntArr
 def edge_forces(diff: FloatArray, dist: FloatArray, *, desired_m: float, range_m: float,
                 repulsion_m3: float, law: AttractionLaw,
                 spring_gain: float | None = None) -> tuple[FloatArray, FloatArray]:
-    """``forces.pair_forces`` for edges whose ``diff = other - own`` and its norms ``dist`` are known."""
+    """``forces.edge_pair_forces``."""
     if not Twin.use(dist.shape[0]):
-        return forces.pair_forces(diff, diff, desired_m=desired_m, range_m=range_m, repulsion_m3=repulsion_m3,
-                                  law=law, spring_gain=spring_gain, diff=diff, dist=dist)
+        return forces.edge_pair_forces(diff, dist, desired_m=desired_m, range_m=range_m,
+                                       repulsion_m3=repulsion_m3, law=law, spring_gain=spring_gain)
     spring = law is not AttractionLaw.PAPER
     gain = forces.spring_gain_for(desired_m, range_m, spring_gain) if spring else 0.0
     floor_r = forces.repulsion_floor(desired_m, repulsion_m3)

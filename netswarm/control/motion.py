@@ -27,7 +27,6 @@ from netswarm.control.adaptive import update_ratios, weights_from_ratio
 from netswarm.control.forces import (
     guidance_force,
     lane_guidance_force,
-    pair_forces,
     resultant_force,
     topology_force,
     velocity_from_force,
@@ -71,7 +70,7 @@ def advance_waypoints(position: FloatArray, next_index: IntArray, waypoints: Flo
     return idx
 
 
-def repair_lonely_edges(view: TableView, own: FloatArray, diff: FloatArray, dist: FloatArray,
+def repair_lonely_edges(view: TableView, diff: FloatArray, dist: FloatArray,
                         f_a_edge: FloatArray, f_r_edge: FloatArray, n_robots: int,
                         scenario: Scenario, initialising: BoolArray | None = None) -> None:
     """Initialisation repair (``run.init_repair``): a robot whose table holds one neighbour hangs on a
@@ -85,10 +84,10 @@ def repair_lonely_edges(view: TableView, own: FloatArray, diff: FloatArray, dist
         return
     m = scenario.motion
     rd = m.desired_distance_m
-    f_a, f_r = pair_forces(own[lonely], view.position[lonely],
-                           desired_m=scenario.run.init_repair_fraction * rd, range_m=scenario.radio.range_m,
-                           repulsion_m3=m.repulsion_m3, law=m.attraction, spring_gain=m.spring_gain,
-                           diff=diff[lonely], dist=dist[lonely])
+    f_a, f_r = kernels.edge_forces(diff[lonely], dist[lonely],
+                                   desired_m=scenario.run.init_repair_fraction * rd,
+                                   range_m=scenario.radio.range_m, repulsion_m3=m.repulsion_m3,
+                                   law=m.attraction, spring_gain=m.spring_gain)
     f_a_edge[lonely], f_r_edge[lonely] = f_a, f_r
 
 
@@ -160,7 +159,7 @@ class LeaderlessController:
                                                  repulsion_m3=m.repulsion_m3, law=m.attraction,
                                                  spring_gain=m.spring_gain)
         if not all_travel and self.cfg.run.init_repair:
-            repair_lonely_edges(view, believed[view.owner], diff, dist, f_a_edge, f_r_edge, n, self.cfg,
+            repair_lonely_edges(view, diff, dist, f_a_edge, f_r_edge, n, self.cfg,
                                 None if not any_travel else ~travelling)
         sum_a = kernels.sum_by_owner(view.owner, self._attraction(view, f_a_edge, travelling), n)
         sum_r = kernels.sum_by_owner(view.owner, f_r_edge, n)
