@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -33,7 +34,9 @@ __all__ = ["ENABLED", "MIN_SIZE", "MIN_SIZE_LOADED", "MIN_WORK", "Twin", "expect
 
 _MODE = os.environ.get("NETSWARM_KERNELS", "numba")
 if _MODE not in ("numba", "numpy"):
-    raise SystemExit(f"NETSWARM_KERNELS: must be 'numba' or 'numpy', got {_MODE!r}")
+    # Bad input, as the command line reports it: one line naming the setting, exit status 2.
+    print(f"NETSWARM_KERNELS: must be 'numba' or 'numpy', got {_MODE!r}", file=sys.stderr)
+    raise SystemExit(2)
 
 # Whether twins run at all (found without importing numba: that waits for the first large call).
 ENABLED = _MODE == "numba" and importlib.util.find_spec("numba") is not None

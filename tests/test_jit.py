@@ -72,14 +72,14 @@ def test_only_runs_large_and_long_enough_load_numba(n: int, max_time_s: float, l
     assert out.stdout.strip() == str(loads)
 
 
-def test_numpy_kernels_setting_turns_every_twin_off_and_a_bad_one_is_refused() -> None:
+def test_numpy_kernels_setting_turns_every_twin_off_and_a_bad_one_is_refused_with_status_2() -> None:
     code = "import netswarm.jit as j; print(j.ENABLED)"
     env = {**os.environ, "NETSWARM_KERNELS": "numpy"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0 and out.stdout.strip() == "False"
     env["NETSWARM_KERNELS"] = "cuda"
     bad = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=ROOT)
-    assert bad.returncode != 0
+    assert bad.returncode == 2
     assert bad.stderr.strip().splitlines() == ["NETSWARM_KERNELS: must be 'numba' or 'numpy', got 'cuda'"]
 
 
