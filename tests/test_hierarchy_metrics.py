@@ -94,3 +94,20 @@ def test_accumulator_without_travel_has_no_correctness_fraction():
     acc = HopMetricsAccumulator(2, leader=0, path=LINE)
     assert math.isnan(acc.finish()["hop_correct_fraction"])
     assert math.isnan(acc.finish()["hop_settle_s"])
+
+
+def test_accumulator_follows_a_graph_that_changes_after_rounds_without_change():
+    # Rounds with the same true graph reuse the last search; a link lost, or a robot dying, must not.
+    alive = np.ones(4, dtype=bool)
+    hop = np.array([0, 1, 2, 3])
+    acc = HopMetricsAccumulator(4, leader=0, path=LINE)
+    chain = _both_ways([(0, 1), (1, 2), (2, 3)])
+    for t in (0.0, 0.5):
+        acc.observe(t, hop, alive, *chain, ORIGIN, travelling=True)
+    dead = alive.copy()
+    dead[2] = False
+    acc.observe(1.0, hop, dead, *chain, ORIGIN, travelling=True)  # 2 dies: 3 has no route
+    acc.observe(1.5, hop, alive, *_both_ways([(0, 1), (1, 2)]), ORIGIN, travelling=True)  # 3 cut off
+    out = acc.finish()
+    assert out["hop_correct_fraction"] == 9 / 11  # 3 + 3 right, then 1 of 2, then 2 of 3 followers
+    assert out["hop_phantom_steps"] == 2

@@ -95,10 +95,19 @@ class HopMetricsAccumulator:
         self.lost_last = 0
         self.phantom_steps = 0
         self.index_max = 0
+        self._prev_graph: tuple[IntArray, IntArray, BoolArray, IntArray] | None = None
 
     def observe(self, now_s: float, hop: IntArray, alive: BoolArray, src: IntArray, dst: IntArray,
                 true_pos: NDArray[np.float64], *, travelling: bool) -> None:
-        truth = true_hop_distances(self.n, src, dst, alive, self.leader)
+        # The true graph is usually the same as one round ago (a stable topology): then so are the
+        # true distances (a breadth-first search every round was 5 % of an egalitarian Fig. 9 run).
+        prev = self._prev_graph
+        if prev is not None and np.array_equal(prev[0], src) and np.array_equal(prev[1], dst) and \
+                np.array_equal(prev[2], alive):
+            truth = prev[3]
+        else:
+            truth = true_hop_distances(self.n, src, dst, alive, self.leader)
+            self._prev_graph = (src, dst, alive.copy(), truth)
         followers = alive.copy()
         followers[self.leader] = False
         right = hop == truth
