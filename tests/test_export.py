@@ -1,16 +1,19 @@
-"""netswarm.experiments.export: a store's runs as a DataFrame, CSV and Parquet, with one layout."""
+"""netswarm.experiments.export: a store's runs as a DataFrame, CSV and Parquet, with one layout; the store
+itself as an archive."""
 
 from __future__ import annotations
 
 import csv
+import gzip
 import math
+import sqlite3
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from netswarm.cli import EXIT_BAD_INPUT, main
-from netswarm.experiments.export import dataframe, export_csv, export_parquet
+from netswarm.experiments.export import dataframe, export_archive, export_csv, export_parquet
 from netswarm.experiments.store import Store, metric_columns
 from tests.test_store import _result, _specs
 
@@ -78,6 +81,57 @@ def test_cli_export_chooses_the_format_by_suffix_and_refuses_others(
     assert f"{total} runs written" in capsys.readouterr().out
     assert len(pd.read_parquet(tmp_path / "r.parquet")) == total
     assert main(["sweep", "--export", str(tmp_path / "r.xlsx"), "--store", str(path)]) == EXIT_BAD_INPUT
-    assert capsys.readouterr().err == (f"netswarm: error: --export: the file name must end in .csv or "
-                                       f".parquet, not {tmp_path / 'r.xlsx'}\n")
+    assert capsys.readouterr().err == (f"netswarm: error: --export: the file name must end in .csv, "
+                                       f".parquet, .sqlite.gz, not {tmp_path / 'r.xlsx'}\n")
     assert not (tmp_path / "r.xlsx").exists()
+
+
+def _unpacked(archive: Path, tmp_path: Path) -> Path:
+    plain = tmp_path / "unpacked.sqlite"
+    plain.write_bytes(gzip.decompress(archive.read_bytes()))
+    return plain
+
+
+def test_archive_unpacks_to_a_store_with_every_row_of_the_original(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    total = _filled(path)
+    with Store(path) as live:  # the store stays open, its last row in the WAL, as during a sweep
+        retried = _specs()[-1]
+        live.put_result(retried, _result(retried.seed))
+        target = tmp_path / "results" / "s.sqlite.gz"
+        assert export_archive(live, target) == total
+        plain = _unpacked(target, tmp_path)
+        # Self-contained: no WAL to carry beside it (a Store opening it turns WAL on again).
+        assert sqlite3.connect(plain).execute("PRAGMA journal_mode").fetchone()[0] == "delete"
+        with Store(plain) as back:
+            assert back.rows(status=None) == live.rows(status=None)
+            # A resumed sweep skips the same runs, the one finished since the WAL's last checkpoint too.
+            assert back.finished_keys() == live.finished_keys() and len(back.finished_keys()) == total
+    assert not list(target.parent.glob(".*.tmp"))
+
+
+def test_archive_of_one_sweep_keeps_only_its_rows_and_the_same_store_gives_the_same_bytes(
+        tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    _filled(path)
+    with Store(path) as store:
+        names = {r["sweep"] for r in store.rows(status=None)}
+        other = next(iter(names))
+        store.put_sweep("other", {}, 0, None)
+    assert export_archive(path, tmp_path / "a.sqlite.gz", sweep=other) == sum(
+        1 for r in Store(path).rows(status=None) if r["sweep"] == other)
+    with Store(_unpacked(tmp_path / "a.sqlite.gz", tmp_path)) as back:
+        assert {r["sweep"] for r in back.rows(status=None)} == {other}
+    export_archive(path, tmp_path / "b.sqlite.gz")
+    export_archive(path, tmp_path / "c.sqlite.gz")
+    assert (tmp_path / "b.sqlite.gz").read_bytes() == (tmp_path / "c.sqlite.gz").read_bytes()
+
+
+def test_cli_exports_an_archive_by_its_double_suffix(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "s.sqlite"
+    total = _filled(path)
+    assert main(["sweep", "--export", str(tmp_path / "r.sqlite.gz"), "--store", str(path)]) == 0
+    assert f"{total} runs written" in capsys.readouterr().out
+    with Store(_unpacked(tmp_path / "r.sqlite.gz", tmp_path)) as back:
+        assert len(back.rows(status=None)) == total

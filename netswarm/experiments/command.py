@@ -1,4 +1,4 @@
-"""``netswarm sweep``: run a sweep file with a progress bar, or export a store as CSV or Parquet.
+"""``netswarm sweep``: run a sweep file with a progress bar, or export a store as CSV, Parquet or an archive.
 
 ``netswarm sweep SWEEP.toml [--store PATH] [--scheduler tcp://HOST:PORT] [--workers N] [--quiet]`` expands
 the sweep (every point validated first: a bad file or value exits with status 2 and runs nothing), skips
@@ -21,9 +21,9 @@ refused (one line naming how many), unless ``--other-code keep`` (count them as 
 two simulators, knowingly) or ``--other-code rerun`` (run them again and replace their rows). ``--reuse``
 skips rows of other code, and says how many, unless ``--other-code keep``.
 
-``netswarm sweep [SWEEP.toml] --export FILE.csv|FILE.parquet [--store PATH]`` runs nothing: it writes the
-store (that sweep's rows, or every row without a sweep file) as a flat table, one line per run
-(:mod:`netswarm.experiments.export`).
+``netswarm sweep [SWEEP.toml] --export FILE.csv|FILE.parquet|FILE.sqlite.gz [--store PATH]`` runs
+nothing: it writes the store (that sweep's rows, or every row without a sweep file) as a flat table, one
+line per run, or as a compressed copy of the store itself, to keep (:mod:`netswarm.experiments.export`).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from typing import Any
 
 from netswarm.budget import check_runnable
 from netswarm.config import ScenarioError
-from netswarm.experiments.export import EXPORT_FORMATS, export
+from netswarm.experiments.export import EXPORT_FORMATS, export, export_format
 from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
 from netswarm.experiments.store import Store, StoreError
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
@@ -78,7 +78,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--export", type=Path, default=None, metavar="FILE",
-                   help="write the store as FILE.csv or FILE.parquet (one line per run) and run nothing")
+                   help="write the store as FILE.csv or FILE.parquet (one line per run), or as "
+                        "FILE.sqlite.gz (the store itself, compressed, to keep), and run nothing")
     p.add_argument("--reuse", type=Path, action="append", default=[], metavar="STORE",
                    help="copy a finished row of STORE (repeatable) for any run with the same scenario and "
                         "seed instead of simulating it; only for stores made by the same code")
@@ -122,8 +123,8 @@ def _export(args: argparse.Namespace) -> int:
     if store_path is None:
         raise ScenarioError("--store: give the store to export (or the sweep file)")
     check_output_file(args.export, "--export")
-    if args.export.suffix.lower() not in EXPORT_FORMATS:
-        raise ScenarioError(f"--export: the file name must end in {' or '.join(EXPORT_FORMATS)}, "
+    if export_format(args.export) is None:
+        raise ScenarioError(f"--export: the file name must end in {', '.join(EXPORT_FORMATS)}, "
                             f"not {args.export}")
     n = export(store_path, args.export, sweep=name)
     if not args.quiet:

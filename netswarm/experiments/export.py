@@ -1,4 +1,5 @@
-"""A store's runs as a table: a pandas DataFrame, a CSV file or a Parquet file.
+"""A store's runs as a table: a pandas DataFrame, a CSV file or a Parquet file; or the store itself,
+compressed, as an archive to keep.
 
 One row per run, one column per identity field, per override of the sweep (``param.<dotted key>``), per
 metric of :class:`netswarm.metrics.RunMetrics` and per bookkeeping field (wall time, events, version,
@@ -9,13 +10,22 @@ Typing follows the metric's meaning: a float metric is float64 with NaN where th
 nullable ``Int64`` / ``boolean`` so a failed run's missing value stays missing instead of becoming 0 or
 False. An override column holds the value itself when every run's value is a number, string or boolean,
 and its canonical JSON otherwise (a loss chain, a vector), so that equal values compare equal.
+
+An archive (``FILE.sqlite.gz``) is not a table but the store: a vacuumed copy of the SQLite file, gzipped
+(level 9, no timestamp), about 330 bytes a run for a paper sweep. It is what ``results/`` commits beside
+the pages its numbers are quoted in, so that the numbers survive the machine that made them: ``gunzip -c
+results/fig9.sqlite.gz > out/figs/fig9.sqlite`` gives back a store that the figure scripts read and that a
+sweep resumes, skipping every run it holds.
 """
 
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import math
+import shutil
+import tempfile
 import typing
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,13 +37,20 @@ from netswarm.outputs import replace_atomic, write_atomic
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["EXPORT_FORMATS", "dataframe", "export", "export_csv", "export_parquet"]
+__all__ = ["EXPORT_FORMATS", "dataframe", "export", "export_archive", "export_csv", "export_format",
+           "export_parquet"]
 
 _HEAD = ["run_key", "sweep", "point_index", "point_id", "seed"]
 _MIDDLE = ["status", "error"]
 _TAIL = ["wall_time_s", "events", "version", "code", "attempts", "finished_at"]
 
-EXPORT_FORMATS = {".csv": "CSV", ".parquet": "Parquet"}
+EXPORT_FORMATS = {".csv": "CSV", ".parquet": "Parquet", ".sqlite.gz": "archive"}
+
+
+def export_format(target: str | Path) -> str | None:
+    """The :data:`EXPORT_FORMATS` suffix ``target`` ends in (case-insensitive), or None."""
+    name = Path(target).name.lower()
+    return next((suffix for suffix in EXPORT_FORMATS if name.endswith(suffix)), None)
 
 
 def _table(store: str | Path | Store, sweep: str | None,
@@ -137,11 +154,38 @@ def export_parquet(store: str | Path | Store, target: str | Path, *, sweep: str 
     return len(frame)
 
 
+def export_archive(store: str | Path | Store, target: str | Path, *, sweep: str | None = None) -> int:
+    """Write the store (that sweep's rows, or all) as a gzipped SQLite file (:meth:`Store.snapshot`),
+    atomically. Returns the number of runs written."""
+    st, owned = open_existing(store)
+    path = Path(target)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
+            plain = Path(tmp) / "store.sqlite"
+            n = st.snapshot(plain, sweep=sweep)
+
+            def produce(out: Path) -> None:
+                # No name and no time in the header: the same store gives the same bytes.
+                with plain.open("rb") as src, out.open("wb") as raw, \
+                        gzip.GzipFile(filename="", mode="wb", compresslevel=9, fileobj=raw, mtime=0) as dst:
+                    shutil.copyfileobj(src, dst)
+
+            replace_atomic(path, produce)
+    finally:
+        if owned:
+            st.close()
+    return n
+
+
 def export(store: str | Path | Store, target: str | Path, *, sweep: str | None = None) -> int:
-    """Write the store as CSV or Parquet, chosen by ``target``'s suffix (:data:`EXPORT_FORMATS`)."""
-    suffix = Path(target).suffix.lower()
+    """Write the store as CSV, Parquet or an archive, chosen by ``target``'s suffix
+    (:data:`EXPORT_FORMATS`)."""
+    suffix = export_format(target)
     if suffix == ".parquet":
         return export_parquet(store, target, sweep=sweep)
     if suffix == ".csv":
         return export_csv(store, target, sweep=sweep)
-    raise ValueError(f"--export: the file name must end in {' or '.join(EXPORT_FORMATS)}, not {target}")
+    if suffix == ".sqlite.gz":
+        return export_archive(store, target, sweep=sweep)
+    raise ValueError(f"--export: the file name must end in {', '.join(EXPORT_FORMATS)}, not {target}")

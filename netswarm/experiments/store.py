@@ -255,6 +255,23 @@ class Store:
         return out
 
     # ------------------------------------------------------------------------------- lifetime
+    def snapshot(self, target: str | Path, *, sweep: str | None = None) -> int:
+        """Copy the store, every committed row (its WAL included), to the new file ``target`` as one
+        self-contained, vacuumed SQLite file (journal mode DELETE: nothing beside it); with ``sweep``,
+        that sweep's rows only. Returns the number of runs copied. SQLite's online backup reads a
+        consistent state while a sweep goes on writing."""
+        copy = sqlite3.connect(target, isolation_level=None)
+        try:
+            self._db.backup(copy)
+            copy.execute("PRAGMA journal_mode = DELETE")
+            if sweep is not None:
+                copy.execute("DELETE FROM runs WHERE sweep != ?", (sweep,))
+                copy.execute("DELETE FROM sweeps WHERE name != ?", (sweep,))
+            copy.execute("VACUUM")
+            return int(copy.execute("SELECT count(*) FROM runs").fetchone()[0])
+        finally:
+            copy.close()
+
     def close(self) -> None:
         self._db.close()
 
