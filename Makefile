@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-readme fuzz explore lint bench bench-logging bench-sweep clean
+.PHONY: demo test test-readme fuzz explore lint bench bench-logging bench-sweep stores clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,16 @@ bench-logging: $(STAMP)
 
 bench-sweep: $(STAMP)
 	$(BIN)/python analysis/bench_sweep.py
+
+# Unpack the committed sweep stores (results/*.sqlite.gz) into out/figs/, keeping any store already there,
+# so the figure scripts can read them and the sweeps resume from them (results/README.md).
+stores:
+	mkdir -p out/figs
+	for f in results/*.sqlite.gz; do [ -e $$f ] || continue; \
+	  t=out/figs/$$(basename $$f .gz); \
+	  if [ -e $$t ]; then echo "$$t: kept (already there)"; \
+	  else gunzip -c $$f > $$t.part && mv $$t.part $$t && echo "$$t: unpacked"; fi; \
+	done
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
