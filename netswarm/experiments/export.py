@@ -12,7 +12,7 @@ False. An override column holds the value itself when every run's value is a num
 and its canonical JSON otherwise (a loss chain, a vector), so that equal values compare equal.
 
 An archive (``FILE.sqlite.gz``) is not a table but the store: a vacuumed copy of the SQLite file, gzipped
-(level 9, no timestamp), about 330 bytes a run for a paper sweep. It is what ``results/`` commits beside
+(level 9, no timestamp), 270-290 bytes a run for a paper sweep. It is what ``results/`` commits beside
 the pages its numbers are quoted in, so that the numbers survive the machine that made them: ``gunzip -c
 results/fig9.sqlite.gz > out/figs/fig9.sqlite`` gives back a store that the figure scripts read and that a
 sweep resumes, skipping every run it holds.

@@ -75,7 +75,8 @@ class Path:
 class Legs:
     """The waypoint polyline's K - 1 segments as :func:`progress_m` uses them. A path is fixed for a run
     while progress is taken every control round (the leader-front metric, until the leader is at the
-    front: all run long in an egalitarian Fig. 9 run); computing these once took 12 % off such a run."""
+    front: all run long in an egalitarian Fig. 9 run); computing these once takes a sixth off each call
+    (152-160 -> 124-136 us at N = 30 on the sine path)."""
 
     start_point: FloatArray  # (K-1, 3) each segment's first waypoint
     seg: FloatArray          # (K-1, 3) each segment's vector
