@@ -80,6 +80,11 @@ def test_cli_export_chooses_the_format_by_suffix_and_refuses_others(
     assert main(["sweep", "--export", str(tmp_path / "r.parquet"), "--store", str(path)]) == 0
     assert f"{total} runs written" in capsys.readouterr().out
     assert len(pd.read_parquet(tmp_path / "r.parquet")) == total
+    # An archive by its double suffix: the store itself.
+    assert main(["sweep", "--export", str(tmp_path / "r.sqlite.gz"), "--store", str(path)]) == 0
+    assert f"{total} runs written" in capsys.readouterr().out
+    with Store(_unpacked(tmp_path / "r.sqlite.gz", tmp_path)) as back:
+        assert len(back.rows(status=None)) == total
     assert main(["sweep", "--export", str(tmp_path / "r.xlsx"), "--store", str(path)]) == EXIT_BAD_INPUT
     assert capsys.readouterr().err == (f"netswarm: error: --export: the file name must end in .csv, "
                                        f".parquet, .sqlite.gz, not {tmp_path / 'r.xlsx'}\n")
@@ -125,13 +130,3 @@ def test_archive_of_one_sweep_keeps_only_its_rows_and_the_same_store_gives_the_s
     export_archive(path, tmp_path / "b.sqlite.gz")
     export_archive(path, tmp_path / "c.sqlite.gz")
     assert (tmp_path / "b.sqlite.gz").read_bytes() == (tmp_path / "c.sqlite.gz").read_bytes()
-
-
-def test_cli_exports_an_archive_by_its_double_suffix(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    path = tmp_path / "s.sqlite"
-    total = _filled(path)
-    assert main(["sweep", "--export", str(tmp_path / "r.sqlite.gz"), "--store", str(path)]) == 0
-    assert f"{total} runs written" in capsys.readouterr().out
-    with Store(_unpacked(tmp_path / "r.sqlite.gz", tmp_path)) as back:
-        assert len(back.rows(status=None)) == total
