@@ -68,3 +68,20 @@ def test_entry_offsets_twin_gives_the_true_offsets_numpy_gives(seed: int, n: int
     got = sets._entry_offsets(position, keys, n)
     assert np.array_equal(got, sets.entry_offsets_numpy(position, keys, n))
     assert np.array_equal(got, position[keys // n] - position[keys % n])
+
+
+def test_graph_memo_recomputes_only_when_the_links_or_the_live_set_change() -> None:
+    calls: list[int] = []
+    memo: sets.GraphMemo[int] = sets.GraphMemo()
+    src, dst = np.array([0, 1]), np.array([1, 0])
+    alive = np.ones(3, dtype=bool)
+
+    def compute() -> int:
+        calls.append(1)
+        return len(calls)
+
+    assert memo.get(src, dst, alive, compute) == 1
+    assert memo.get(src.copy(), dst.copy(), alive.copy(), compute) == 1  # equal arrays: kept
+    alive[2] = False  # the live set changes in place: the memo holds its own copy
+    assert memo.get(src, dst, alive, compute) == 2
+    assert memo.get(np.array([0, 2]), np.array([2, 0]), alive, compute) == 3

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from netswarm.geometry.paths import Path, progress_m
-from netswarm.metrics.sets import changed_owners, component_minima, count_present
+from netswarm.metrics.sets import GraphMemo, changed_owners, component_minima, count_present
 from netswarm.radio.counters import ChannelCounters
 
 __all__ = ["MetricsAccumulator", "RunMetrics", "component_minima", "components", "fold_run", "jain_index",
@@ -163,7 +163,7 @@ class MetricsAccumulator:
         self.split_steps_longest = 0
         self.changes = np.zeros(n_robots, dtype=np.int64)
         self._prev_keys: IntArray | None = None
-        self._prev_graph: tuple[IntArray, IntArray, BoolArray, bool] | None = None
+        self._connected: GraphMemo[bool] = GraphMemo()
         self.dev_sum = 0.0
         self.dev_count = 0
         self.dev_max = 0.0
@@ -198,14 +198,11 @@ class MetricsAccumulator:
             self._prev_vel, self._prev_moving = velocity.copy(), moving.copy()
         # Connected iff every live robot's component has the same smallest member. The true graph is
         # usually the same as one round ago (a stable topology): then so is the answer.
-        prev = self._prev_graph
-        if prev is not None and np.array_equal(prev[0], src) and np.array_equal(prev[1], dst) and \
-                np.array_equal(prev[2], alive):
-            connected = prev[3]
-        else:
+        def search() -> bool:
             alive_min = component_minima(n, src, dst, alive)[alive]
-            connected = alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
-            self._prev_graph = (src, dst, alive.copy(), connected)
+            return alive_min.shape[0] == 0 or bool((alive_min == alive_min[0]).all())
+
+        connected = self._connected.get(src, dst, alive, search)
         self.connected_steps += int(connected)
         self.split_steps_run = 0 if connected else self.split_steps_run + 1
         self.split_steps_longest = max(self.split_steps_longest, self.split_steps_run)

@@ -32,6 +32,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from netswarm.geometry.paths import Path, progress_m
+from netswarm.metrics.sets import GraphMemo
 from netswarm.radio.packets import NO_HOP
 
 __all__ = ["HopMetricsAccumulator", "true_hop_distances"]
@@ -95,19 +96,14 @@ class HopMetricsAccumulator:
         self.lost_last = 0
         self.phantom_steps = 0
         self.index_max = 0
-        self._prev_graph: tuple[IntArray, IntArray, BoolArray, IntArray] | None = None
+        self._truth: GraphMemo[IntArray] = GraphMemo()
 
     def observe(self, now_s: float, hop: IntArray, alive: BoolArray, src: IntArray, dst: IntArray,
                 true_pos: NDArray[np.float64], *, travelling: bool) -> None:
-        # The true graph is usually the same as one round ago (a stable topology): then so are the
-        # true distances (a breadth-first search every round was 5 % of an egalitarian Fig. 9 run).
-        prev = self._prev_graph
-        if prev is not None and np.array_equal(prev[0], src) and np.array_equal(prev[1], dst) and \
-                np.array_equal(prev[2], alive):
-            truth = prev[3]
-        else:
-            truth = true_hop_distances(self.n, src, dst, alive, self.leader)
-            self._prev_graph = (src, dst, alive.copy(), truth)
+        # A breadth-first search every round was 5 % of an egalitarian Fig. 9 run; the true graph
+        # usually stays the same from one round to the next.
+        truth = self._truth.get(src, dst, alive,
+                                lambda: true_hop_distances(self.n, src, dst, alive, self.leader))
         followers = alive.copy()
         followers[self.leader] = False
         right = hop == truth

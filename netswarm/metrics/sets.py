@@ -6,7 +6,8 @@ twins (netswarm.jit).
 * :func:`changed_owners`: the robots whose neighbour set differs from the last round's (eq. (9)'s u_j^i);
 * :func:`count_present`: how many true links a table holds (the table's missing-link fraction);
 * :func:`entry_offsets`: where each table entry's robot truly is, relative to the table's owner (the
-  entries out of range).
+  entries out of range);
+* :class:`GraphMemo`: a value worked out from the true graph, kept while the graph stays the same.
 
 The first three are integer results and the last subtractions, so a twin equals its numpy reference
 exactly by construction; the references (``*_numpy``) stay the definition and tests/test_metrics_sets.py
@@ -15,17 +16,43 @@ compares the two.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Generic, TypeVar
+
 import numpy as np
 from numpy.typing import NDArray
 
 from netswarm.jit import Twin
 
-__all__ = ["changed_owners", "changed_owners_numpy", "component_minima", "component_minima_numpy",
-           "count_present", "count_present_numpy", "entry_offsets", "entry_offsets_numpy"]
+__all__ = ["GraphMemo", "changed_owners", "changed_owners_numpy", "component_minima",
+           "component_minima_numpy", "count_present", "count_present_numpy", "entry_offsets",
+           "entry_offsets_numpy"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
+T = TypeVar("T")
+
+
+class GraphMemo(Generic[T]):
+    """A value derived from the true graph (links ``src``/``dst`` of the live set ``alive``), kept for
+    the rounds the graph stays the same: a stable topology is the usual case, so connectivity and true
+    hop distances need not be searched again every round. The links are kept by reference and ``alive``
+    copied: a round's links are never changed in place once handed to the metrics, while the live set
+    is."""
+
+    def __init__(self) -> None:
+        self._last: tuple[IntArray, IntArray, BoolArray, T] | None = None
+
+    def get(self, src: IntArray, dst: IntArray, alive: BoolArray, compute: Callable[[], T]) -> T:
+        """Last round's value if the graph is unchanged, else ``compute()`` (and it is kept)."""
+        last = self._last
+        if last is not None and np.array_equal(last[0], src) and np.array_equal(last[1], dst) and \
+                np.array_equal(last[2], alive):
+            return last[3]
+        value = compute()
+        self._last = (src, dst, alive.copy(), value)
+        return value
 
 
 def component_minima_numpy(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
