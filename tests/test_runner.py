@@ -23,7 +23,7 @@ import pytest
 from distributed import Client, LocalCluster
 
 from netswarm.config import parse_scenario
-from netswarm.experiments.runner import LOCAL_SCHEDULER, execute, run_one, submission_order
+from netswarm.experiments.runner import LOCAL_SCHEDULER, connect, execute, run_one, submission_order
 from netswarm.experiments.store import Store, metric_columns
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep
 from netswarm.fingerprint import code_fingerprint
@@ -234,3 +234,19 @@ def test_run_whose_worker_dies_is_recorded_died_and_rerun_finishes_it(
         again = execute(specs, store, client=client)
         assert again.finished == report.died
         assert {r["status"] for r in _rows(store).values()} == {"finished"}
+
+
+def _sampling(dask_worker: Any) -> dict[str, Any]:
+    return {"profiler": "profile" in dask_worker.periodic_callbacks,
+            "tick_s": dask_worker._tick_interval}
+
+
+def test_the_local_cluster_does_not_sample_the_runs_for_a_dashboard() -> None:
+    # Dask's defaults walk the running simulation's stack every 10 ms and time each event loop every
+    # 20 ms, for a dashboard netswarm's local cluster does not serve (runner.QUIET_LOCAL_CLUSTER).
+    with connect(n_workers=1) as c:
+        (seen,) = c.run(_sampling).values()
+        assert seen == {"profiler": False, "tick_s": 1.0}
+        assert c.run_on_scheduler(lambda dask_scheduler: dask_scheduler._tick_interval) == 1.0
+    assert dask.config.get("distributed.worker.profile.enabled")  # this process's config is as it was
+

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "LOCAL_SCHEDULER",
+    "QUIET_LOCAL_CLUSTER",
     "ResultHook",
     "RunFn",
     "SweepReport",
@@ -124,14 +125,31 @@ def _sigint_ignored() -> Iterator[None]:
 # several sweeps, or another Dask user on the machine, never contend for the default 8787.
 LOCAL_SCHEDULER: dict[str, Any] = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
 
+# What Dask's servers sample for a dashboard the local cluster does not serve, made rare or switched off:
+# each worker's statistical profiler walks the running simulation's stack every 10 ms, and every server
+# times its own event loop every 20 ms and its process every 0.5 s; the nanny's memory check (which
+# restarts a worker near the memory limit) runs each second instead of ten times a second. Measured on a
+# one-worker sweep of 10 s runs, nothing else running, per-thread CPU over 30 s: the sweep's own process
+# 4.3 % of a core and the worker's event loop 7.3 %, leaving the run 94.5 %; with these settings 0.8 %,
+# 0.6 % and 100 %. The sampling also took the GIL from the run a hundred times a second. A cluster given
+# by --scheduler keeps its own settings.
+QUIET_LOCAL_CLUSTER: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
 
 @contextlib.contextmanager
 def connect(scheduler: str | None = None, n_workers: int | None = None) -> Iterator[Client]:
     """A client of the cluster at ``scheduler`` or, by default, of a new local cluster of processes.
 
     The local cluster has ``n_workers`` (default: one per core) single-threaded worker processes — the
-    simulator is pure Python holding the GIL, so threads would not help — and no dashboard.
+    simulator is pure Python holding the GIL, so threads would not help — no dashboard, and none of the
+    sampling a dashboard would show (:data:`QUIET_LOCAL_CLUSTER`).
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -145,7 +163,8 @@ def connect(scheduler: str | None = None, n_workers: int | None = None) -> Itera
             client.close()  # type: ignore[no-untyped-call]
         return
     n = n_workers if n_workers is not None else (os.cpu_count() or 1)
-    with _sigint_ignored():
+    # The nanny hands its config to the worker process it starts, so the settings reach the workers.
+    with _sigint_ignored(), dask.config.set(QUIET_LOCAL_CLUSTER):
         cluster = LocalCluster(  # type: ignore[no-untyped-call]
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
             silence_logs=logging.CRITICAL, scheduler_kwargs=LOCAL_SCHEDULER)
