@@ -21,6 +21,9 @@ refused (one line naming how many), unless ``--other-code keep`` (count them as 
 two simulators, knowingly) or ``--other-code rerun`` (run them again and replace their rows). ``--reuse``
 skips rows of other code, and says how many, unless ``--other-code keep``.
 
+``netswarm sweep SWEEP.toml --status [--store PATH] [--workers N]`` runs nothing: it prints how far the
+store has got with the sweep file and what is left (:mod:`netswarm.experiments.status`).
+
 ``netswarm sweep [SWEEP.toml] --export FILE.csv|FILE.parquet|FILE.sqlite.gz [--store PATH]`` runs
 nothing: it writes the store (that sweep's rows, or every row without a sweep file) as a flat table, one
 line per run, or as a compressed copy of the store itself, to keep (:mod:`netswarm.experiments.export`).
@@ -44,6 +47,7 @@ from netswarm.budget import check_runnable
 from netswarm.config import ScenarioError
 from netswarm.experiments.export import EXPORT_FORMATS, export, export_format
 from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
+from netswarm.experiments.status import print_status, short_value, sweep_status
 from netswarm.experiments.store import Store, StoreError
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
 from netswarm.fingerprint import code_fingerprint
@@ -88,13 +92,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "them as done, or rerun them and replace their rows")
     p.add_argument("--prune", action="store_true",
                    help="first delete this sweep's rows that the file no longer produces (stale rows)")
+    p.add_argument("--status", action="store_true",
+                   help="print how far the store has got with the sweep file (per point: seeds finished, "
+                        "core-hours left) and run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
 def sweep_command(args: argparse.Namespace) -> int:
     try:
         if args.export is not None:
+            if args.status:
+                raise ScenarioError("--status: not with --export (each runs nothing of its own)")
             return _export(args)
+        if args.status:
+            return _status(args)
         return _run(args)
     except StoreError as err:
         print(f"netswarm: error: {err}", file=sys.stderr)
@@ -129,6 +140,25 @@ def _export(args: argparse.Namespace) -> int:
     n = export(store_path, args.export, sweep=name)
     if not args.quiet:
         print(f"{n} runs written to {args.export}")
+    return 0
+
+
+def _status(args: argparse.Namespace) -> int:
+    if args.sweep is None:
+        raise ScenarioError("--status: give the sweep file whose runs to look for")
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError("--workers: must be >= 1")
+    sweep = load_sweep(args.sweep)
+    specs = expand(sweep)
+    store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
+    if not store_path.is_file():
+        raise StoreError(f"--store: {store_path}: no such store")
+    with Store(store_path) as store:
+        statuses = store.statuses(sweep.name)
+        finished = {r["run_key"]: (float(r["wall_time_s"]), r.get("code"))
+                    for r in store.rows(sweep=sweep.name, status="finished")}
+    print_status(sweep_status(sweep.name, specs, statuses, finished), str(store_path),
+                 workers=args.workers or os.cpu_count() or 1, this_code=code_fingerprint())
     return 0
 
 
@@ -305,17 +335,6 @@ class _Progress:
             self._bar.stop()
 
 
-def _short(value: Any) -> str:
-    """A compact spelling of an override for the summary: ``[bernoulli(p=0.1)]``, ``uniform(0.0,0.2)``."""
-    if isinstance(value, list):
-        return "[" + ",".join(_short(v) for v in value) + "]"
-    if isinstance(value, dict):
-        rest = {k: v for k, v in value.items() if k != "kind"}
-        inner = ",".join(f"{k}={_short(v)}" for k, v in rest.items())
-        return f"{value['kind']}({inner})" if "kind" in value else "{" + inner + "}"
-    return str(value)
-
-
 def _fmt(value: float, fmt: str) -> str:
     return "n/a" if math.isnan(value) else fmt.format(value)
 
@@ -367,7 +386,7 @@ def _summary(report: SweepReport, specs: list[RunSpec], store: Store, path: Path
         for name, _, fmt in _SUMMARY_METRICS:
             vals = [float(r[name]) for r in got if r[name] is not None and not math.isnan(float(r[name]))]
             means.append(_fmt(sum(vals) / len(vals) if vals else math.nan, fmt))
-        cells = [escape(_short(spec.overrides[k])) if k in spec.overrides else "" for k in params]
+        cells = [escape(short_value(spec.overrides[k])) if k in spec.overrides else "" for k in params]
         pt.add_row(str(index), *cells, f"{len(got)}/{per_point}", *means)
     console.print(pt)
     if len(points) > _MAX_POINT_ROWS:
