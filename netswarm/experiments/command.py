@@ -345,7 +345,9 @@ def _summary(report: SweepReport, specs: list[RunSpec], store: Store, path: Path
     from rich.markup import escape
     from rich.table import Table
 
-    console = Console()
+    # Not a terminal (a log file): lines as long as the per-point table needs, not rich's default 80.
+    # Not a terminal (a log file): lines as long as the per-point table needs, not rich's default 80.
+    console = Console(width=None if sys.stdout.isatty() else 240)
     keys = {s.key for s in specs}
     statuses = {k: v for k, v in store.statuses(specs[0].sweep if specs else None).items() if k in keys}
     counts = {st: sum(1 for v in statuses.values() if v == st) for st in ("finished", "failed", "died")}
