@@ -249,4 +249,3 @@ def test_the_local_cluster_does_not_sample_the_runs_for_a_dashboard() -> None:
         assert seen == {"profiler": False, "tick_s": 1.0}
         assert c.run_on_scheduler(lambda dask_scheduler: dask_scheduler._tick_interval) == 1.0
     assert dask.config.get("distributed.worker.profile.enabled")  # this process's config is as it was
-

@@ -47,7 +47,7 @@ from netswarm.budget import check_runnable
 from netswarm.config import ScenarioError
 from netswarm.experiments.export import EXPORT_FORMATS, export, export_format
 from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
-from netswarm.experiments.status import print_status, short_value, sweep_status
+from netswarm.experiments.status import print_status, report_console, short_value, sweep_status
 from netswarm.experiments.store import Store, StoreError
 from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
 from netswarm.fingerprint import code_fingerprint
@@ -143,20 +143,22 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_workers(args: argparse.Namespace) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError("--workers: must be >= 1")
+
+
 def _status(args: argparse.Namespace) -> int:
     if args.sweep is None:
         raise ScenarioError("--status: give the sweep file whose runs to look for")
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError("--workers: must be >= 1")
+    _check_workers(args)
     sweep = load_sweep(args.sweep)
     specs = expand(sweep)
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
     if not store_path.is_file():
         raise StoreError(f"--store: {store_path}: no such store")
     with Store(store_path) as store:
-        statuses = store.statuses(sweep.name)
-        finished = {r["run_key"]: (float(r["wall_time_s"]), r.get("code"))
-                    for r in store.rows(sweep=sweep.name, status="finished")}
+        statuses, finished = store.statuses(sweep.name), store.finished_costs(sweep.name)
     print_status(sweep_status(sweep.name, specs, statuses, finished), str(store_path),
                  workers=args.workers or os.cpu_count() or 1, this_code=code_fingerprint())
     return 0
@@ -165,8 +167,7 @@ def _status(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     if args.sweep is None:
         raise ScenarioError("sweep: a sweep file is required (or --export CSV --store PATH)")
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError("--workers: must be >= 1")
+    _check_workers(args)
     if args.workers is not None and args.scheduler is not None:
         raise ScenarioError("--workers: only for the local cluster, not with --scheduler")
     if args.scheduler is not None:
@@ -341,13 +342,10 @@ def _fmt(value: float, fmt: str) -> str:
 
 def _summary(report: SweepReport, specs: list[RunSpec], store: Store, path: Path,
              wall_s: float) -> None:
-    from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    # Not a terminal (a log file): lines as long as the per-point table needs, not rich's default 80.
-    # Not a terminal (a log file): lines as long as the per-point table needs, not rich's default 80.
-    console = Console(width=None if sys.stdout.isatty() else 240)
+    console = report_console()
     keys = {s.key for s in specs}
     statuses = {k: v for k, v in store.statuses(specs[0].sweep if specs else None).items() if k in keys}
     counts = {st: sum(1 for v in statuses.values() if v == st) for st in ("finished", "failed", "died")}

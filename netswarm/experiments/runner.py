@@ -130,8 +130,8 @@ LOCAL_SCHEDULER: dict[str, Any] = {"dashboard": False, "dashboard_address": "127
 # times its own event loop every 20 ms and its process every 0.5 s; the nanny's memory check (which
 # restarts a worker near the memory limit) runs each second instead of ten times a second. Measured on a
 # one-worker sweep of 10 s runs, nothing else running, per-thread CPU over 30 s: the sweep's own process
-# 4.3 % of a core and the worker's event loop 7.3 %, leaving the run 94.5 %; with these settings 0.8 %,
-# 0.6 % and 100 %. The sampling also took the GIL from the run a hundred times a second. A cluster given
+# 4.4 % of a core and the worker's event loop 6.5 %, leaving the run 95.1 %; with these settings 1.0 %,
+# 0.6 % and 99.8 %. The sampling also took the GIL from the run a hundred times a second. A cluster given
 # by --scheduler keeps its own settings.
 QUIET_LOCAL_CLUSTER: dict[str, Any] = {
     "distributed.worker.profile.enabled": False,

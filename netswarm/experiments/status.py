@@ -17,11 +17,22 @@ import sys
 from collections import Counter, defaultdict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from netswarm.experiments.sweep import RunSpec
 
-__all__ = ["PointStatus", "SweepStatus", "print_status", "short_value", "sweep_status"]
+if TYPE_CHECKING:
+    from rich.console import Console
+
+__all__ = ["PointStatus", "SweepStatus", "print_status", "report_console", "short_value", "sweep_status"]
+
+
+def report_console() -> Console:
+    """The console the sweep's tables print to: the terminal's width, or, printed to a file or pipe (a
+    log), lines as long as a table needs rather than rich's default of 80 columns."""
+    from rich.console import Console
+
+    return Console(width=None if sys.stdout.isatty() else 240)
 
 
 def short_value(value: Any) -> str:
@@ -125,12 +136,10 @@ def print_status(status: SweepStatus, where: str, *, workers: int, this_code: st
                  max_points: int = 100) -> None:
     """Print ``status`` (of the store at ``where``): totals, what is left on ``workers`` workers, the codes
     that made the finished runs, and a table of the points."""
-    from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    # Not a terminal (a file, a pipe): lines as long as the table needs, not rich's default of 80.
-    console = Console(width=None if sys.stdout.isatty() else 240)
+    console = report_console()
     s = status
     share = 100.0 * s.finished / s.total if s.total else 0.0
     console.print(f"{escape(s.name)} in {escape(where)}: {s.finished:,} of {s.total:,} runs finished "

@@ -206,6 +206,12 @@ class Store:
         """run key -> code fingerprint of every finished row (None: a row from before fingerprints)."""
         return dict(self._db.execute("SELECT run_key, code FROM runs WHERE status = 'finished'").fetchall())
 
+    def finished_costs(self, sweep: str) -> dict[str, tuple[float, str | None]]:
+        """run key -> (wall time in s, code fingerprint) of every finished row of ``sweep``."""
+        rows = self._db.execute("SELECT run_key, wall_time_s, code FROM runs WHERE status = 'finished' "
+                                "AND sweep = ?", (sweep,)).fetchall()
+        return {key: (float(wall), code) for key, wall, code in rows}
+
     def statuses(self, sweep: str | None = None) -> dict[str, str]:
         """run key -> status, for one sweep or all."""
         q, args = "SELECT run_key, status FROM runs", tuple[str, ...]()
