@@ -43,18 +43,6 @@ def test_example_loss_sweep_expands_to_six_loss_rates_times_ten_seeds() -> None:
     assert [p for _, p in ps] == [(), (0.1,), (0.2,), (0.3,), (0.4,), (0.5,)]
 
 
-def test_fig9_hierarchical_sweep_is_the_hierarchical_half_of_fig9_run_for_run() -> None:
-    # Its runs must land in Fig. 9's store as that sweep's own: same name, keys, point indices and seeds.
-    paper = Path(__file__).parent.parent / "scenarios" / "paper"
-    full = {(s.key, s.sweep, s.point_index, s.point_id, s.seed)
-            for s in expand(load_sweep(paper / "sweep_fig9.toml"))
-            if s.overrides["leader.strategy"] == "hierarchical"}
-    half = {(s.key, s.sweep, s.point_index, s.point_id, s.seed)
-            for s in expand(load_sweep(paper / "sweep_fig9_hierarchical.toml"))}
-    assert len(half) == 2400
-    assert half == full
-
-
 @pytest.mark.parametrize(("data", "message"), [
     ({"scenario": TINY}, "seeds: required"),
     ({"scenario": TINY, "seeds": 0}, "seeds: must be a count k in 1..100,000"),

@@ -21,8 +21,13 @@ refused (one line naming how many), unless ``--other-code keep`` (count them as 
 two simulators, knowingly) or ``--other-code rerun`` (run them again and replace their rows). ``--reuse``
 skips rows of other code, and says how many, unless ``--other-code keep``.
 
-``netswarm sweep SWEEP.toml --status [--store PATH] [--workers N]`` runs nothing: it prints how far the
-store has got with the sweep file and what is left (:mod:`netswarm.experiments.status`).
+``--only KEY=VALUE`` (repeatable) and ``--seeds 1-20,31`` run part of the sweep now — one strategy, the
+first seeds — under the whole sweep's run keys, into its store (:mod:`netswarm.experiments.selection`);
+the rest is there for the next invocation, and a run left out is not a stale row.
+
+``netswarm sweep SWEEP.toml --status [--store PATH] [--workers N] [--only ...] [--seeds ...]`` runs
+nothing: it prints how far the store has got with the sweep file (or the selection) and what is left
+(:mod:`netswarm.experiments.status`).
 
 ``netswarm sweep [SWEEP.toml] --export FILE.csv|FILE.parquet|FILE.sqlite.gz [--store PATH]`` runs
 nothing: it writes the store (that sweep's rows, or every row without a sweep file) as a flat table, one
@@ -47,9 +52,10 @@ from netswarm.budget import check_runnable
 from netswarm.config import ScenarioError
 from netswarm.experiments.export import EXPORT_FORMATS, export, export_format
 from netswarm.experiments.runner import SweepReport, connect, execute, runs_per_minute
+from netswarm.experiments.selection import parse_only, parse_seeds, select
 from netswarm.experiments.status import print_status, report_console, short_value, sweep_status
 from netswarm.experiments.store import Store, StoreError
-from netswarm.experiments.sweep import RunSpec, expand, load_sweep, run_fingerprint
+from netswarm.experiments.sweep import RunSpec, Sweep, expand, load_sweep, run_fingerprint
 from netswarm.fingerprint import code_fingerprint
 from netswarm.outputs import check_output_dir, check_output_file
 
@@ -95,6 +101,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--status", action="store_true",
                    help="print how far the store has got with the sweep file (per point: seeds finished, "
                         "core-hours left) and run nothing")
+    p.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
+                   help="run (or report on) only the sweep's runs with VALUE at the dotted scenario KEY "
+                        "(repeatable: a key repeated takes any of its values, different keys all must "
+                        "match), e.g. --only leader.strategy=hierarchical")
+    p.add_argument("--seeds", default=None, metavar="LIST",
+                   help="run (or report on) only these of the sweep's seeds, e.g. 1-20,31")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
@@ -103,6 +115,9 @@ def sweep_command(args: argparse.Namespace) -> int:
         if args.export is not None:
             if args.status:
                 raise ScenarioError("--status: not with --export (each runs nothing of its own)")
+            if args.only or args.seeds is not None:
+                raise ScenarioError(f"{'--only' if args.only else '--seeds'}: not with --export (an "
+                                    "export writes every row of the store, or of the sweep)")
             return _export(args)
         if args.status:
             return _status(args)
@@ -153,7 +168,7 @@ def _status(args: argparse.Namespace) -> int:
         raise ScenarioError("--status: give the sweep file whose runs to look for")
     _check_workers(args)
     sweep = load_sweep(args.sweep)
-    specs = expand(sweep)
+    specs = _selected(args, sweep, expand(sweep))
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
     if not store_path.is_file():
         raise StoreError(f"--store: {store_path}: no such store")
@@ -174,8 +189,11 @@ def _run(args: argparse.Namespace) -> int:
         check_scheduler(args.scheduler)
     sweep = load_sweep(args.sweep)
     # Validates every point, and that this machine can run it, before the store or the cluster is touched.
-    specs = expand(sweep, check=check_runnable)
+    every = expand(sweep, check=check_runnable)
+    specs = _selected(args, sweep, every)
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
+    # Pruning and stale rows are judged against the whole sweep: a run left out by --only is not stale.
+    every_key = {s.key for s in every}
     keys = {s.key for s in specs}
     already = 0
     rerun: set[str] = set()
@@ -188,13 +206,13 @@ def _run(args: argparse.Namespace) -> int:
     if store_path.is_file():
         with Store(store_path) as peek:
             if args.prune:
-                gone = peek.prune(sweep.name, keys)
+                gone = peek.prune(sweep.name, every_key)
                 if gone and not args.quiet:
                     print(f"{sweep.name}: pruned {gone} stale rows", file=sys.stderr)
             already = len(peek.finished_keys() & keys)
             rerun = other_code_keys(peek.finished_codes(), keys, args, store_path, sweep.name)
             already -= len(rerun)
-            stale = sum(1 for k in peek.statuses(sweep.name) if k not in keys)
+            stale = sum(1 for k in peek.statuses(sweep.name) if k not in every_key)
             if stale and not args.quiet:
                 print(f"{sweep.name}: {stale} rows of this sweep in {store_path} are not runs of this file "
                       "(an older sweep file or scenario model); --prune deletes them", file=sys.stderr)
@@ -217,7 +235,8 @@ def _run(args: argparse.Namespace) -> int:
         if already < len(specs):
             if not args.quiet:
                 where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
-                print(f"{sweep.name}: {len(specs) - already} of {len(specs)} runs to do, on {where}",
+                part = f" selected of the sweep's {len(every)}" if len(specs) < len(every) else ""
+                print(f"{sweep.name}: {len(specs) - already} of {len(specs)} runs{part} to do, on {where}",
                       file=sys.stderr)
             # Connect (or start the local cluster) before creating the store: a bad --scheduler
             # writes nothing.
@@ -225,7 +244,7 @@ def _run(args: argparse.Namespace) -> int:
         store = stack.enter_context(Store(store_path))
         store.put_sweep(sweep.name, {"file": str(args.sweep), "base": sweep.base.model_dump(mode="json"),
                                      "grid": sweep.grid, "points": list(sweep.points),
-                                     "seeds": list(sweep.seeds)}, len(specs), str(args.sweep))
+                                     "seeds": list(sweep.seeds)}, len(every), str(args.sweep))
         progress = _Progress(sweep.name, len(specs), already, not args.quiet and sys.stderr.isatty())
         try:
             with progress:
@@ -237,6 +256,13 @@ def _run(args: argparse.Namespace) -> int:
         if not args.quiet:
             _summary(report, specs, store, store_path, time.perf_counter() - t0)
     return 0
+
+
+def _selected(args: argparse.Namespace, sweep: Sweep, specs: list[RunSpec]) -> list[RunSpec]:
+    if not args.only and args.seeds is None:
+        return specs
+    seeds = parse_seeds(args.seeds) if args.seeds is not None else None
+    return select(specs, sweep, only=parse_only(args.only), seeds=seeds)
 
 
 def _code_label(code: str | None) -> str:
