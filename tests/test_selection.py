@@ -93,6 +93,10 @@ def test_cli_runs_only_the_selection_into_the_sweeps_store_and_counts_the_rest_a
     assert "pruned" not in out.err and re.search(r"finished before \(skipped\) +│ +2 │", out.out)
     with Store(store) as s:
         assert set(s.statuses("s")) == {spec.key for spec in specs}
+    assert main(["sweep", str(f), "--store", str(store), "--status", "--seeds", "2"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("the selection (--only, --seeds): 2 of the sweep's 6 runs\n")
+    assert "2 of 2 runs finished" in out
     assert main(["sweep", str(f), "--store", str(store), "--export", str(tmp_path / "x.csv"),
                  "--only", "swarm.n_robots=4"]) == EXIT_BAD_INPUT
     assert capsys.readouterr().err == ("netswarm: error: --only: not with --export (an export writes every "

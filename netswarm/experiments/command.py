@@ -168,12 +168,15 @@ def _status(args: argparse.Namespace) -> int:
         raise ScenarioError("--status: give the sweep file whose runs to look for")
     _check_workers(args)
     sweep = load_sweep(args.sweep)
-    specs = _selected(args, sweep, expand(sweep))
+    every = expand(sweep)
+    specs = _selected(args, sweep, every)
     store_path = args.store or Path("out") / f"{sweep.name}.sqlite"
     if not store_path.is_file():
         raise StoreError(f"--store: {store_path}: no such store")
     with Store(store_path) as store:
         statuses, finished = store.statuses(sweep.name), store.finished_costs(sweep.name)
+    if len(specs) < len(every):
+        print(f"the selection (--only, --seeds): {len(specs):,} of the sweep's {len(every):,} runs")
     print_status(sweep_status(sweep.name, specs, statuses, finished), str(store_path),
                  workers=args.workers or os.cpu_count() or 1, this_code=code_fingerprint())
     return 0
