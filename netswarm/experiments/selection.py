@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from netswarm.config import ScenarioError
-from netswarm.experiments.sweep import RunSpec, Sweep, canonical_json
+from netswarm.experiments.sweep import RunSpec, Sweep, canonical_json, value_at
 
 __all__ = ["parse_only", "parse_seeds", "select"]
 
@@ -73,15 +73,6 @@ def parse_seeds(text: str) -> frozenset[int]:
     return frozenset(seeds)
 
 
-def _value_at(data: Any, dotted: str) -> Any:
-    node = data
-    for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise KeyError(dotted)
-        node = node[part]
-    return node
-
-
 def _normal(sweep: Sweep, key: str, value: Any) -> Any:
     """``value`` as the schema stores it at ``key`` (what a run's resolved scenario holds)."""
     try:
@@ -90,7 +81,7 @@ def _normal(sweep: Sweep, key: str, value: Any) -> Any:
         # Valid only beside the sweep's other overrides (or not at all): compare it as written; a value
         # no run has is reported below with the values the runs do have.
         return value
-    return _value_at(resolved, key)
+    return value_at(resolved, key)
 
 
 def _spell(value: Any) -> str:
@@ -112,10 +103,8 @@ def select(specs: Sequence[RunSpec], sweep: Sweep, *, only: dict[str, list[Any]]
                                 f"({len(missing)} of the {len(seeds)} asked for are not)")
         kept = [s for s in kept if s.seed in seeds]
     for key, values in (only or {}).items():
-        if not specs:
-            break
         try:
-            have = [_value_at(s.scenario, key) for s in kept]
+            have = [value_at(s.scenario, key) for s in kept]
         except KeyError:
             raise ScenarioError(f"--only: {key}: no such scenario field") from None
         wanted = [_normal(sweep, key, v) for v in values]

@@ -57,6 +57,7 @@ __all__ = [
     "n_runs",
     "parse_sweep",
     "run_fingerprint",
+    "value_at",
 ]
 
 _NAME = r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$"
@@ -332,9 +333,12 @@ class RunSpec:
     scenario: dict[str, Any] = field(hash=False, repr=False)
 
 
-def _value_at(data: Mapping[str, Any], dotted: str) -> Any:
+def value_at(data: Mapping[str, Any], dotted: str) -> Any:
+    """The value at a dotted key (``"radio.range_m"``) of a nested mapping; KeyError if there is none."""
     node: Any = data
     for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            raise KeyError(dotted)
         node = node[part]
     return node
 
@@ -396,7 +400,7 @@ def expand(sweep: Sweep, *, check: Callable[[Scenario], object] | None = None) -
         except ScenarioError as err:
             raise ScenarioError(f"{where}: {err}") from None
         resolved = scenario.model_dump(mode="json")
-        normal = {k: _value_at(resolved, k) for k in sorted(overrides)}
+        normal = {k: value_at(resolved, k) for k in sorted(overrides)}
         point_id = _digest(normal, 12)
         if point_id in seen:
             raise ScenarioError(f"{where}: the same point as {seen[point_id]}")
