@@ -81,8 +81,10 @@ def test_cli_runs_only_the_selection_into_the_sweeps_store_and_counts_the_rest_a
     f.write_text('name = "s"\nseeds = 3\n[scenario]\npath.length_m = 1000.0\nrun.max_time_s = 300.0\n'
                  '[grid]\nswarm.n_robots = [3, 4]\n', encoding="utf-8")
     store = tmp_path / "s.sqlite"
-    assert main(["sweep", str(f), "--store", str(store), "--workers", "1", "--quiet",
+    assert main(["sweep", str(f), "--store", str(store), "--workers", "1",
                  "--only", "swarm.n_robots=4", "--seeds", "1,3"]) == 0
+    # The summary counts the selection and says so; the whole sweep's size is beside it.
+    assert re.search(r"selected \(--only, --seeds\) +│ +2 of the sweep's 6 │", capsys.readouterr().out)
     specs = expand(load_sweep(f))
     want = {s.key for s in specs if s.overrides["swarm.n_robots"] == 4 and s.seed in (1, 3)}
     with Store(store) as s:
@@ -91,6 +93,7 @@ def test_cli_runs_only_the_selection_into_the_sweeps_store_and_counts_the_rest_a
     assert main(["sweep", str(f), "--store", str(store), "--workers", "1", "--prune"]) == 0
     out = capsys.readouterr()
     assert "pruned" not in out.err and re.search(r"finished before \(skipped\) +│ +2 │", out.out)
+    assert re.search(r"in the sweep +│ +6 │", out.out)
     with Store(store) as s:
         assert set(s.statuses("s")) == {spec.key for spec in specs}
     assert main(["sweep", str(f), "--store", str(store), "--status", "--seeds", "2"]) == 0

@@ -257,7 +257,7 @@ def _run(args: argparse.Namespace) -> int:
                   f"{store_path} (run the sweep again to continue)", file=sys.stderr)
             return EXIT_INTERRUPTED
         if not args.quiet:
-            _summary(report, specs, store, store_path, time.perf_counter() - t0)
+            _summary(report, specs, store, store_path, time.perf_counter() - t0, sweep_runs=len(every))
     return 0
 
 
@@ -370,7 +370,9 @@ def _fmt(value: float, fmt: str) -> str:
 
 
 def _summary(report: SweepReport, specs: list[RunSpec], store: Store, path: Path,
-             wall_s: float) -> None:
+             wall_s: float, *, sweep_runs: int) -> None:
+    """The summary table of the runs ``specs`` (the sweep's, or the part ``--only``/``--seeds`` took:
+    every count below is of those; ``sweep_runs`` is the whole sweep's size)."""
     from rich.markup import escape
     from rich.table import Table
 
@@ -382,7 +384,10 @@ def _summary(report: SweepReport, specs: list[RunSpec], store: Store, path: Path
     t = Table(title=f"sweep {specs[0].sweep if specs else ''}", title_justify="left")
     t.add_column("runs")
     t.add_column("count", justify="right")
-    t.add_row("in the sweep", str(len(specs)))
+    if len(specs) < sweep_runs:
+        t.add_row("selected (--only, --seeds)", f"{len(specs)} of the sweep's {sweep_runs}")
+    else:
+        t.add_row("in the sweep", str(len(specs)))
     t.add_row("finished before (skipped)", str(report.skipped))
     t.add_row("ran now", str(ran))
     t.add_row("finished (in the store)", str(counts["finished"]))
