@@ -3,7 +3,7 @@
 Cases and targets (issue #16, on this project's 2-core machine, nothing else running):
   paper      N = 30, 10 km line, perfect network, logging off          >= 1000x real time
   n1000      N = 1000 on a lattice at Rd, 10 % loss, 600 sim s          >= 150x
-  n1000_again  the same run again in the same process (numba already started, as in a sweep's worker)
+  n1000_again the same run again in one process, the second timed (numba started, as in a sweep)
   n1000_mcap the same with full MCAP logging (scene at 2 Hz)            >= 50x, file < 1 GiB
   n10k       N = 10,000, 10 % loss, 60 sim s                            >= 10x, peak <= 2 GiB
   n100k      N = 100,000, 10 % loss, 10 sim s                           runs, peak <= 8 GiB
