@@ -120,3 +120,11 @@ def test_a_missing_file_or_a_printout_without_the_pages_tables_is_exit_2(
     assert capsys.readouterr().err.startswith("compare_tables: error: ")
     assert script.main([str(page), str(other)]) == 2
     assert capsys.readouterr().err == "compare_tables: error: no table of the page is in the printout\n"
+
+
+def test_the_reproduction_pages_fig9_table_parses_whole() -> None:
+    # The page's own tables hold ± signs, bold verdicts and links: the parser must take them as they are.
+    tables = parse_tables((ROOT / "docs" / "reproduction.md").read_text(encoding="utf-8"))
+    fig9 = [t for t in tables if t.header[:4] == ("channel", "path", "N", "runs h / e")]
+    assert len(fig9) == 1 and len(fig9[0].rows) == 24 and len(fig9[0].header) == 14
+    assert {r[:3] for r in fig9[0].rows} >= {("ideal", "line", "5"), ("hello", "circle", "30")}
