@@ -1,10 +1,10 @@
-"""The paper-fidelity tables: Figs. 4, 5, 8, 9, 10(b), 11 and 13 under ideal information and over the 1 Hz
-channel.
+"""The paper-fidelity tables: Figs. 4, 5, 8, 9, 10(b), 11, 12 and 13 under ideal information and over the
+1 Hz channel.
 
 Reads the stores of ``sweep_fig8.toml``, ``sweep_fig5.toml``, ``sweep_fig13b.toml``, ``sweep_fig11.toml``,
-``sweep_fig9.toml``, ``sweep_fig10b.toml`` and ``sweep_fig13a.toml`` (each optional) from a directory
-and prints the Markdown tables ``docs/reproduction.md`` quotes, each cell a mean with its t-based 95 % CI
-over the seeds (``figures.mean_ci``)::
+``sweep_fig9.toml``, ``sweep_fig10b.toml``, ``sweep_fig12.toml`` and ``sweep_fig13a.toml`` (each
+optional) from a directory and prints the Markdown tables ``docs/reproduction.md`` quotes, each cell a
+mean with its t-based 95 % CI over the seeds (``figures.mean_ci``)::
 
     python analysis/fidelity.py out/figs > /tmp/fidelity.md
 
@@ -222,6 +222,27 @@ def fig9_claims(rows: list[Row]) -> str:
     return "\n".join(out)
 
 
+def _failure(r: Row) -> str:
+    faults = _p(r, "faults.failures", [])
+    return "; ".join(f"robot{'s' if len(f['robots']) > 1 else ''} {', '.join(map(str, f['robots']))} "
+                     f"at {f['at_s']:.0f} s" for f in faults) or "none"
+
+
+def fig12(rows: list[Row]) -> str:
+    """Fig. 12: a robot's failure against the same runs without one."""
+    out = ["| channel | failure | runs | T (s) | connected fraction (min) | member loss (max) | ever split "
+           "| all live arrived |", "|---|---|---|---|---|---|---|---|"]
+    cells = _cells(rows, _failure)
+    for ch in CHANNELS:
+        for failure in sorted({k[1] for k in cells if k[0] == ch}, key=lambda f: (f != "none", f)):
+            c = cells[(ch, failure)]
+            out.append(f"| {ch} | {failure} | {len(c)} | {_est(c, 'travel_time_s').fmt(0)} "
+                       f"| {min(r['connected_fraction'] for r in c):.4f} "
+                       f"| {max(r['member_loss'] for r in c)} | {_count(c, lambda r: r['ever_split'])} "
+                       f"| {_count(c, lambda r: r['arrived_fraction'] == 1.0)} |")
+    return "\n".join(out)
+
+
 def fig10b(rows: list[Row]) -> str:
     out = ["| channel | D (m) | N | runs | E_oa walker | E_oa whole swarm | runs with E_oa | inside (max) "
            "| member loss (max) | all arrived |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -256,7 +277,7 @@ def fig13a(rows: list[Row]) -> str:
 
 
 TABLES = (("fig8", fig8), ("fig5", fig5), ("fig13b", fig13b), ("fig11", fig11), ("fig9", fig9),
-          ("fig9", fig9_claims), ("fig10b", fig10b), ("fig13a", fig13a))
+          ("fig9", fig9_claims), ("fig10b", fig10b), ("fig12", fig12), ("fig13a", fig13a))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -33,3 +33,21 @@ def test_fig9_claims_span_the_cells_savings_over_completed_runs_and_count_how_ru
     # line: 5000 - 800 s saved, clear of zero; sine: 5 s, not clear (two runs a side, wide CI)
     assert cells[3:5] == ["+5 to +4200", "1/2"]
     assert cells[9] == "5/5 / 5/6" and cells[10] == "0/5 / 1/6" and cells[11] == "0 / 0"
+
+
+def test_fig12_sets_each_failure_against_no_failure_and_counts_how_the_runs_ended() -> None:
+    def run(channel: str, failures: list[dict[str, Any]], t: float, *, connected: float = 1.0,
+            split: bool = False, arrived: float = 1.0) -> dict[str, Any]:
+        return {"params": {"radio.channel": channel, "faults.failures": failures}, "travel_time_s": t,
+                "connected_fraction": connected, "member_loss": 0, "ever_split": split,
+                "arrived_fraction": arrived}
+
+    fail = [{"at_s": 200.0, "robots": [14]}]
+    rows = [run("hello", fail, 830.0, connected=0.5), run("hello", fail, 830.0, split=True),
+            run("hello", [], 850.0), run("hello", [], 860.0, arrived=0.95),
+            run("ideal", [], 740.0), run("ideal", [], 750.0)]
+    lines = fidelity.fig12(rows).splitlines()
+    # Ideal information first, and the no-failure row before the failure row of each channel.
+    assert lines[2] == "| ideal | none | 2 | 745 ± 64 | 1.0000 | 0 | 0 | 2 |"
+    assert lines[3] == "| hello | none | 2 | 855 ± 64 | 1.0000 | 0 | 0 | 1 |"
+    assert lines[4] == "| hello | robot 14 at 200 s | 2 | 830 ± 0 | 0.5000 | 0 | 1 | 2 |"
