@@ -58,14 +58,13 @@ def one_case(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
                 "peak_bytes": logged["peak_bytes"], "file_bytes": float(logged["bytes"])}
     if case == "paper":
         sc = paper_case()
-    elif case == "n1000_again":
-        # The same run a second time in the same process, as a sweep's worker makes every run after its
-        # first: numba's start (its import, LLVM and the twins' cached code, about 0.3 s) is paid by the
-        # first run, as the imports of numpy, scipy and networkx are paid before either is timed.
+    elif case in ("n1000", "n1000_again"):
         sc = large_case(1000, 120.0 if quick else 600.0)
-        run(sc, 1)
-    elif case == "n1000":
-        sc = large_case(1000, 120.0 if quick else 600.0)
+        if case == "n1000_again":
+            # The same run a second time in the same process, as a sweep's worker makes every run after
+            # its first: numba's start (its import, LLVM and the twins' cached code, about 0.3 s) is paid
+            # by the first run, as the imports of numpy, scipy and networkx are paid before either is timed.
+            run(sc, 1)
     elif case == "n10k":
         sc = large_case(10_000, 20.0 if quick else 60.0)
     elif case == "n100k":
