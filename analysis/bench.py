@@ -3,7 +3,7 @@
 Cases and targets (issue #16, on this project's 2-core machine, nothing else running):
   paper      N = 30, 10 km line, perfect network, logging off          >= 1000x real time
   n1000      N = 1000 on a lattice at Rd, 10 % loss, 600 sim s          >= 150x
-  n1000_again the same run again in one process, the second timed (numba started, as in a sweep)
+  n1000_again the same run again in one process, the second timed (as a sweep's worker runs it)
   n1000_mcap the same with full MCAP logging (scene at 2 Hz)            >= 50x, file < 1 GiB
   n10k       N = 10,000, 10 % loss, 60 sim s                            >= 10x, peak <= 2 GiB
   n100k      N = 100,000, 10 % loss, 10 sim s                           runs, peak <= 8 GiB
@@ -62,8 +62,8 @@ def one_case(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
         sc = large_case(1000, 120.0 if quick else 600.0)
         if case == "n1000_again":
             # The same run a second time in the same process, as a sweep's worker makes every run after
-            # its first: numba's start (its import, LLVM and the twins' cached code, about 0.3 s) is paid
-            # by the first run, as the imports of numpy, scipy and networkx are paid before either is timed.
+            # its first: whatever a first run pays once (modules imported on first use, caches filled) is
+            # paid by then, as the imports of numpy, scipy and networkx are paid before either is timed.
             run(sc, 1)
     elif case == "n10k":
         sc = large_case(10_000, 20.0 if quick else 60.0)
@@ -97,7 +97,7 @@ def row(label: str, r: dict[str, float], target: str) -> None:
 CASES = {
     "paper": ("paper  N=30 line perfect", ">= 1000x"),
     "n1000": ("N=1000 10% loss", ">= 150x"),
-    "n1000_again": ("N=1000 10% loss, 2nd run", ">= 150x; numba started"),
+    "n1000_again": ("N=1000 10% loss, 2nd run", ">= 150x; a worker's 2nd run"),
     "n1000_mcap": ("N=1000 10% loss, MCAP", ">= 50x, file < 1 GiB"),
     "n10k": ("N=10,000 10% loss", ">= 10x, peak <= 2 GiB"),
     "n100k": ("N=100,000 10% loss", "runs 10 s, peak <= 8 GiB"),

@@ -24,7 +24,6 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from netswarm import jit
 from netswarm.build import (
     SETTLED_FRACTION,
     build_extra_metrics,
@@ -78,8 +77,6 @@ class SwarmRun:
         self.progress = progress
         n = scenario.swarm.n_robots
         self.n = n
-        # Whether this run is long enough to be worth numba's start (netswarm.jit).
-        jit.expect_work(n * scenario.run.max_time_s / scenario.motion.control_period_s)
         streams = Streams(seed)
         # ---- the parts (netswarm.build), each from its own table and random stream
         self.path = build_path(scenario.path)

@@ -20,7 +20,9 @@ def _resolve(name: str) -> str | None:
     parts = name.split(".")
     while parts:
         base = PACKAGE.parent.joinpath(*parts)
-        if base.with_suffix(".py").is_file() or (base / "__init__.py").is_file():
+        # A compiled module (netswarm._kernels) is known by its type stub.
+        if base.with_suffix(".py").is_file() or base.with_suffix(".pyi").is_file() or \
+                (base / "__init__.py").is_file():
             return ".".join(parts)
         parts.pop()
     return None

@@ -216,7 +216,7 @@ def test_property_batched_medium_equals_the_per_packet_reference(scenario, loss_
        st.sampled_from(["zero", "half", "uniform"]))
 def test_property_batched_medium_on_compiled_twins_equals_the_per_packet_reference(
         scenario, loss_kind, delay_kind) -> None:
-    """The batched path's compiled twins (netswarm.jit; forced on at this size) decide what the
+    """The batched path's compiled twins (netswarm.compiled) decide what the
     per-packet reference decides, reception for reception and counter for counter."""
     pos, vels, senders, fail = scenario
     reference = _simulate(False, pos, vels, senders, loss_kind, delay_kind, fail)
@@ -250,7 +250,7 @@ def test_loss_models_that_read_the_clock_take_the_per_packet_path() -> None:
 
 @given(st.integers(0, 2**32 - 1), st.integers(1, 12), st.integers(0, 25))
 def test_batched_paths_compiled_twins_repeat_numpy_to_the_bit(seed, n, m) -> None:
-    """HELLO rows, candidate distances and the latency sum: each twin (netswarm.jit) against numpy."""
+    """HELLO rows, candidate distances and the latency sum: each twin (netswarm.compiled) against numpy."""
     from netswarm.radio import batch, packets
 
     rng = np.random.default_rng(seed)

@@ -54,8 +54,8 @@ def test_sums_follow_the_edge_order_not_a_sorted_one() -> None:
     assert np.array_equal(kernels._sum_by_owner(owner, vectors, 4), forces.sum_by_owner(owner, vectors, 4))
 
 
-@pytest.mark.parametrize("size", [0, 1, 1999, 2000, 5000])
-def test_public_functions_agree_with_the_reference_on_either_side_of_the_twin_threshold(size: int) -> None:
+@pytest.mark.parametrize("size", [0, 1, 50, 5000])
+def test_public_functions_agree_with_the_reference_at_any_size(size: int) -> None:
     owner, believed, position, _ = _edges(size, 500, size)
     diff = kernels.relative_positions(position, believed, owner)
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))

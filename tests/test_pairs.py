@@ -48,7 +48,7 @@ def test_pair_list_is_rebuilt_only_once_some_robot_has_moved_half_the_skin() -> 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(65, 300), st.integers(0, 2**32 - 1))
 def test_property_compiled_twins_give_the_numpy_pair_sets(n, seed) -> None:
-    """The index's gathers and selection as compiled twins (netswarm.jit): the same pairs and the same
+    """The index's gathers and selection as compiled twins (netswarm.compiled): the same pairs and the same
     coefficients as numpy's, step after step."""
     rng = np.random.default_rng(seed)
     pos = rng.uniform(-1500.0, 1500.0, (n, 3))

@@ -1,5 +1,5 @@
 """The comparisons of tables and true links the metrics make every control round, with their compiled
-twins (netswarm.jit).
+twins (netswarm.compiled, C in netswarm/_kernels.c).
 
 * :func:`component_minima`: each robot's smallest connected id in the true Rc-graph (connected fraction,
   "ever split", member loss);
@@ -10,8 +10,9 @@ twins (netswarm.jit).
 * :class:`GraphMemo`: a value worked out from the true graph, kept while the graph stays the same.
 
 The first three are integer results and the last subtractions, so a twin equals its numpy reference
-exactly by construction; the references (``*_numpy``) stay the definition and tests/test_metrics_sets.py
-compares the two.
+exactly by construction (``component_minima``'s is a union-find whose root is always the smallest id of
+its set, the label the reference's propagation converges to); the references (``*_numpy``) stay the
+definition and tests/test_metrics_sets.py compares the two.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from typing import Generic, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.jit import Twin
+from netswarm.compiled import Twin
 
 __all__ = ["GraphMemo", "changed_owners", "changed_owners_numpy", "component_minima",
            "component_minima_numpy", "count_present", "count_present_numpy", "entry_offsets",
@@ -79,58 +80,11 @@ def component_minima_numpy(n: int, src: IntArray, dst: IntArray, nodes: BoolArra
     return labels
 
 
-def _component_minima_loop(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
-    # Union-find whose root is always the smallest id of its set: the label the reference converges to.
-    parent = np.arange(n, dtype=np.int64)
-    for e in range(src.shape[0]):
-        a, b = src[e], dst[e]
-        if not (nodes[a] and nodes[b]):
-            continue
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        if a < b:
-            parent[b] = a
-        elif b < a:
-            parent[a] = b
-    for i in range(n):
-        r = i
-        while parent[r] != r:
-            r = parent[r]
-        parent[i] = r
-    return parent
-
-
 def changed_owners_numpy(prev_keys: IntArray, keys: IntArray, n: int) -> IntArray:
     """Owners (sorted, unique) with a key (``owner * n + neighbour``; both lists sorted and unique) in
     one list and not the other."""
     changed = np.setxor1d(prev_keys, keys, assume_unique=True)
     return np.unique(changed // n)
-
-
-def _changed_owners_loop(prev_keys: IntArray, keys: IntArray, n: int) -> IntArray:
-    out = np.empty(prev_keys.shape[0] + keys.shape[0], dtype=np.int64)
-    k = 0
-    i = j = 0
-    while i < prev_keys.shape[0] or j < keys.shape[0]:
-        if j == keys.shape[0] or (i < prev_keys.shape[0] and prev_keys[i] < keys[j]):
-            odd = prev_keys[i]
-            i += 1
-        elif i == prev_keys.shape[0] or keys[j] < prev_keys[i]:
-            odd = keys[j]
-            j += 1
-        else:
-            i += 1
-            j += 1
-            continue
-        owner = odd // n
-        if k == 0 or out[k - 1] != owner:  # the merge visits keys in order, so owners come sorted
-            out[k] = owner
-            k += 1
-    return out[:k].copy()
 
 
 def count_present_numpy(sorted_keys: IntArray, query: IntArray) -> int:
@@ -141,61 +95,41 @@ def count_present_numpy(sorted_keys: IntArray, query: IntArray) -> int:
     return int(np.count_nonzero(found))
 
 
-def _count_present_loop(sorted_keys: IntArray, query: IntArray) -> int:
-    count = 0
-    i = 0
-    for q in range(query.shape[0]):  # one merge: both lists ascend
-        while i < sorted_keys.shape[0] and sorted_keys[i] < query[q]:
-            i += 1
-        if i < sorted_keys.shape[0] and sorted_keys[i] == query[q]:
-            count += 1
-    return count
-
-
 def entry_offsets_numpy(position: FloatArray, keys: IntArray, n: int) -> FloatArray:
     """True position of each entry's neighbour minus its owner's (keys ``owner * n + neighbour``)."""
     owner, neighbour = keys // n, keys % n
     return position.take(owner, axis=0) - position.take(neighbour, axis=0)
 
 
-def _entry_offsets_loop(position: FloatArray, keys: IntArray, n: int) -> FloatArray:
-    out = np.empty((keys.shape[0], 3))
-    for e in range(keys.shape[0]):
-        owner, neighbour = keys[e] // n, keys[e] % n
-        for k in range(3):
-            out[e, k] = position[owner, k] - position[neighbour, k]
-    return out
-
-
-_component_minima = Twin(_component_minima_loop)
-_entry_offsets = Twin(_entry_offsets_loop)
-_changed_owners = Twin(_changed_owners_loop)
-_count_present = Twin(_count_present_loop)
+_component_minima = Twin("component_minima")
+_entry_offsets = Twin("entry_offsets")
+_changed_owners = Twin("changed_owners")
+_count_present = Twin("count_present")
 
 
 def component_minima(n: int, src: IntArray, dst: IntArray, nodes: BoolArray) -> IntArray:
-    """:func:`component_minima_numpy` (its twin on large graphs)."""
-    if not Twin.use(src.shape[0]):
+    """:func:`component_minima_numpy` (or its compiled twin)."""
+    if not Twin.use():
         return component_minima_numpy(n, src, dst, nodes)
     return _component_minima(n, src, dst, nodes)
 
 
 def changed_owners(prev_keys: IntArray, keys: IntArray, n: int) -> IntArray:
-    """:func:`changed_owners_numpy` (its twin on large tables)."""
-    if not Twin.use(keys.shape[0]):
+    """:func:`changed_owners_numpy` (or its compiled twin)."""
+    if not Twin.use():
         return changed_owners_numpy(prev_keys, keys, n)
     return _changed_owners(prev_keys, keys, n)
 
 
 def count_present(sorted_keys: IntArray, query: IntArray) -> int:
-    """:func:`count_present_numpy` (its twin on large tables)."""
-    if not Twin.use(query.shape[0]):
+    """:func:`count_present_numpy` (or its compiled twin)."""
+    if not Twin.use():
         return count_present_numpy(sorted_keys, query)
     return int(_count_present(sorted_keys, query))
 
 
 def entry_offsets(position: FloatArray, keys: IntArray, n: int) -> FloatArray:
-    """:func:`entry_offsets_numpy` (its twin on large tables)."""
-    if not Twin.use(keys.shape[0]):
+    """:func:`entry_offsets_numpy` (or its compiled twin)."""
+    if not Twin.use():
         return entry_offsets_numpy(position, keys, n)
     return _entry_offsets(position, keys, n)

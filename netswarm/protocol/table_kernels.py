@@ -1,9 +1,9 @@
-"""Compiled twins of the neighbour tables' flush (netswarm.jit): spreading a flush's HELLOs over their
+"""Compiled twins of the neighbour tables' flush (netswarm.compiled): spreading a flush's HELLOs over their
 receivers, finding the keys in the table index, and writing the accepted HELLOs into their slots.
 
 Both compare integers and copy numbers, so a twin equals its numpy reference exactly by construction; the
-references (``*_numpy``) are the code :meth:`NeighbourTables.flush` runs on small tables, and
-tests/test_table_kernels.py compares the two.
+references (``*_numpy``) are the code :meth:`NeighbourTables.flush` runs without the compiled module,
+and tests/test_table_kernels.py compares the two.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.jit import Twin
+from netswarm.compiled import Twin
 
 __all__ = ["expand_arrivals", "expand_arrivals_numpy", "lookup", "lookup_numpy", "store_rows",
            "store_rows_numpy"]
@@ -35,50 +35,12 @@ def expand_arrivals_numpy(fields: FloatArray, counts: IntArray, receivers: IntAr
     return item_of, int_fields, keys, seq, keys * span + (span - 1 - seq)
 
 
-def _expand_arrivals_loop(fields: FloatArray, counts: IntArray, receivers: IntArray, n: int,
-                          int_cols: IntArray, seq_col: int,
-                          span: int) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:
-    m = counts.shape[0]
-    size = receivers.shape[0]
-    int_fields = np.empty((m, int_cols.shape[0]), dtype=np.int64)
-    item_of = np.empty(size, dtype=np.int64)
-    keys = np.empty(size, dtype=np.int64)
-    seq = np.empty(size, dtype=np.int64)
-    sort_key = np.empty(size, dtype=np.int64)
-    r = 0
-    for k in range(m):
-        for c in range(int_cols.shape[0]):
-            int_fields[k, c] = np.int64(fields[k, int_cols[c]])
-        sender = np.int64(fields[k, 0])
-        s = int_fields[k, seq_col]
-        for _ in range(counts[k]):
-            item_of[r] = k
-            keys[r] = receivers[r] * n + sender
-            seq[r] = s
-            sort_key[r] = keys[r] * span + (span - 1 - s)
-            r += 1
-    return item_of, int_fields, keys, seq, sort_key
-
-
 def lookup_numpy(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
     """Where each of ``keys`` (sorted, unique) goes in ``index_keys`` (sorted, unique), and whether it
     is there already: (``searchsorted`` positions, found)."""
     at = np.searchsorted(index_keys, keys)
     found = at < index_keys.shape[0]
     found[found] = index_keys[at[found]] == keys[found]
-    return at, found
-
-
-def _lookup_loop(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
-    at = np.empty(keys.shape[0], dtype=np.int64)
-    found = np.zeros(keys.shape[0], dtype=np.bool_)
-    i = 0
-    size = index_keys.shape[0]
-    for k in range(keys.shape[0]):  # one merge: both lists ascend
-        while i < size and index_keys[i] < keys[k]:
-            i += 1
-        at[k] = i
-        found[k] = i < size and index_keys[i] == keys[k]
     return at, found
 
 
@@ -92,34 +54,22 @@ def store_rows_numpy(store_float: FloatArray, store_int: IntArray, heard: FloatA
     store_int[slots] = int_fields[rows]
 
 
-def _store_rows_loop(store_float: FloatArray, store_int: IntArray, heard: FloatArray, slots: IntArray,
-                     rows: IntArray, fields: FloatArray, int_fields: IntArray, arrival_s: FloatArray,
-                     float_cols: IntArray) -> None:
-    for k in range(slots.shape[0]):
-        s, r = slots[k], rows[k]
-        heard[s] = arrival_s[r]
-        for c in range(float_cols.shape[0]):
-            store_float[s, c] = fields[r, float_cols[c]]
-        for c in range(int_fields.shape[1]):
-            store_int[s, c] = int_fields[r, c]
-
-
-_expand_arrivals = Twin(_expand_arrivals_loop)
-_lookup = Twin(_lookup_loop)
-_store_rows = Twin(_store_rows_loop)
+_expand_arrivals = Twin("expand_arrivals")
+_lookup = Twin("lookup")
+_store_rows = Twin("store_rows")
 
 
 def expand_arrivals(fields: FloatArray, counts: IntArray, receivers: IntArray, n: int, int_cols: IntArray,
                     seq_col: int, span: int) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:
-    """:func:`expand_arrivals_numpy` (its twin on large flushes)."""
-    fn = _expand_arrivals if Twin.use(receivers.shape[0]) else expand_arrivals_numpy
+    """:func:`expand_arrivals_numpy` (or its compiled twin)."""
+    fn = _expand_arrivals if Twin.use() else expand_arrivals_numpy
     item_of, int_fields, keys, seq, sort_key = fn(fields, counts, receivers, n, int_cols, seq_col, span)
     return item_of, int_fields, keys, seq, sort_key
 
 
 def lookup(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
-    """:func:`lookup_numpy` (its twin on large flushes)."""
-    if not Twin.use(keys.shape[0]):
+    """:func:`lookup_numpy` (or its compiled twin)."""
+    if not Twin.use():
         return lookup_numpy(index_keys, keys)
     at, found = _lookup(index_keys, keys)
     return at, found
@@ -128,6 +78,6 @@ def lookup(index_keys: IntArray, keys: IntArray) -> tuple[IntArray, BoolArray]:
 def store_rows(store_float: FloatArray, store_int: IntArray, heard: FloatArray, slots: IntArray,
                rows: IntArray, fields: FloatArray, int_fields: IntArray, arrival_s: FloatArray,
                float_cols: IntArray) -> None:
-    """:func:`store_rows_numpy` (its twin on large flushes)."""
-    fn = _store_rows if Twin.use(slots.shape[0]) else store_rows_numpy
+    """:func:`store_rows_numpy` (or its compiled twin)."""
+    fn = _store_rows if Twin.use() else store_rows_numpy
     fn(store_float, store_int, heard, slots, rows, fields, int_fields, arrival_s, float_cols)

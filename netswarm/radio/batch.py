@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.jit import Twin
+from netswarm.compiled import Twin
 
 __all__ = ["Arrivals", "HelloQueue", "InFlight", "add_latencies", "add_latencies_numpy",
            "candidate_distances", "candidate_distances_numpy", "expand_candidates", "split_due"]
@@ -78,34 +78,14 @@ def candidate_distances_numpy(indptr: IntArray, senders: IntArray, t_s: FloatArr
     return hello_of, dst.take(pair), a.take(pair) + tau * (b2.take(pair) + tau * c.take(pair))
 
 
-def _candidate_distances_loop(indptr: IntArray, senders: IntArray, t_s: FloatArray, t0_s: float,
-                              a: FloatArray, b2: FloatArray, c: FloatArray,
-                              dst: IntArray) -> tuple[IntArray, IntArray, FloatArray]:
-    total = 0
-    for h in range(senders.shape[0]):
-        total += indptr[senders[h] + 1] - indptr[senders[h]]
-    hello_of = np.empty(total, dtype=np.int64)
-    receiver = np.empty(total, dtype=np.int64)
-    d2 = np.empty(total)
-    k = 0
-    for h in range(senders.shape[0]):
-        tau = t_s[h] - t0_s
-        for p in range(indptr[senders[h]], indptr[senders[h] + 1]):
-            hello_of[k] = h
-            receiver[k] = dst[p]
-            d2[k] = a[p] + tau * (b2[p] + tau * c[p])
-            k += 1
-    return hello_of, receiver, d2
-
-
-_candidate_distances = Twin(_candidate_distances_loop)
+_candidate_distances = Twin("candidate_distances")
 
 
 def candidate_distances(indptr: IntArray, senders: IntArray, t_s: FloatArray, t0_s: float,
                         a: FloatArray, b2: FloatArray, c: FloatArray,
                         dst: IntArray) -> tuple[IntArray, IntArray, FloatArray]:
-    """:func:`candidate_distances_numpy` (its compiled twin, netswarm.jit, for a large pair set)."""
-    if not Twin.use(dst.shape[0]):
+    """:func:`candidate_distances_numpy` (or its compiled twin, netswarm.compiled)."""
+    if not Twin.use():
         return candidate_distances_numpy(indptr, senders, t_s, t0_s, a, b2, c, dst)
     hello_of, receiver, d2 = _candidate_distances(indptr, senders, t_s, float(t0_s), a, b2, c, dst)
     return hello_of, receiver, d2
@@ -119,18 +99,12 @@ def add_latencies_numpy(total_s: float, latency_s: float, counts: IntArray) -> f
     return total_s
 
 
-def _add_latencies_loop(total_s: float, latency_s: float, counts: IntArray) -> float:
-    for k in range(counts.shape[0]):
-        total_s += latency_s * counts[k]
-    return total_s
-
-
-_add_latencies = Twin(_add_latencies_loop)
+_add_latencies = Twin("add_latencies")
 
 
 def add_latencies(total_s: float, latency_s: float, counts: IntArray) -> float:
-    """:func:`add_latencies_numpy` (its compiled twin for a period of many broadcasts)."""
-    if not Twin.use(counts.shape[0]):
+    """:func:`add_latencies_numpy` (or its compiled twin)."""
+    if not Twin.use():
         return add_latencies_numpy(total_s, latency_s, counts)
     return float(_add_latencies(float(total_s), float(latency_s), counts))
 

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from netswarm.jit import Twin
+from netswarm.compiled import Twin
 
 __all__ = ["HELLO_WIDTH", "NO_HOP", "Hello", "Role", "hello_rows"]
 
@@ -77,7 +77,7 @@ def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArr
     held velocity, the same arithmetic as ``WorldState.believed_position_at``); ``advertised`` (N, 13)
     holds, per robot, the fields from ``role`` to ``stretch_m`` as this period's HELLOs carry them.
     """
-    if Twin.use(senders.shape[0]):
+    if Twin.use():
         return _hello_rows(t_s, senders, seqs, float(t0_s), believed_m, velocity_mps, advertised,
                            float(advert_step))
     m = senders.shape[0]
@@ -92,25 +92,4 @@ def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArr
     return rows
 
 
-def _hello_rows_loop(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArray[np.int64],
-                     t0_s: float, believed_m: NDArray[np.float64], velocity_mps: NDArray[np.float64],
-                     advertised: NDArray[np.float64], advert_step: float) -> NDArray[np.float64]:
-    # hello_rows' compiled twin (netswarm.jit): the same assignments, row by row.
-    m = senders.shape[0]
-    rows = np.empty((m, HELLO_WIDTH))
-    width = advertised.shape[1]
-    for k in range(m):
-        s = senders[k]
-        rows[k, 0] = s
-        rows[k, 1] = seqs[k]
-        rows[k, 2] = t_s[k]
-        dt = t_s[k] - t0_s
-        for d in range(3):
-            rows[k, 3 + d] = believed_m[s, d] + velocity_mps[s, d] * dt
-        for c in range(width):
-            rows[k, 6 + c] = advertised[s, c]
-        rows[k, HELLO_WIDTH - 1] = advert_step
-    return rows
-
-
-_hello_rows = Twin(_hello_rows_loop)
+_hello_rows = Twin("hello_rows")

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from netswarm.jit import Twin
+from netswarm.compiled import Twin
 
 __all__ = ["PairIndex", "PairSet", "candidate_pairs"]
 
@@ -90,7 +90,7 @@ def _coefficients(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float
     # a, b, c are symmetric in the pair (both differences flip sign), so compute them once per
     # unordered pair; ndarray.take is several times faster than fancy indexing for row gathers (and the
     # method skips np.take's dispatch wrapper, a microsecond a call at paper scale).
-    twin = Twin.use(i.shape[0])
+    twin = Twin.use()
     if twin:
         dp, dv = _differences(pos, vel, i, j)
     else:
@@ -110,47 +110,10 @@ def _coefficients(pos: FloatArray, vel: FloatArray, t0_s: float, radius_m: float
     return PairSet(t0_s, indptr, src, dst, a_u.take(u), b_u.take(u), c_u.take(u))
 
 
-# Compiled twins (netswarm.jit) of _coefficients' gathers and selection, for large swarms; the squared
+# Compiled twins (netswarm.compiled) of _coefficients' gathers and selection; the squared
 # norms between them stay numpy's einsum on both paths.
-def _differences_loop(pos: FloatArray, vel: FloatArray, i: IntArray,
-                      j: IntArray) -> tuple[FloatArray, FloatArray]:
-    dp = np.empty((i.shape[0], 3))
-    dv = np.empty((i.shape[0], 3))
-    for k in range(i.shape[0]):
-        for d in range(3):
-            dp[k, d] = pos[j[k], d] - pos[i[k], d]
-            dv[k, d] = vel[j[k], d] - vel[i[k], d]
-    return dp, dv
-
-
-def _within_loop(a_u: FloatArray, b_u: FloatArray, c_u: FloatArray, r2: float, und: IntArray, src: IntArray,
-                 dst: IntArray, n: int) -> tuple[IntArray, IntArray, IntArray, FloatArray, FloatArray,
-                                                 FloatArray]:
-    total = 0
-    for k in range(und.shape[0]):
-        if a_u[und[k]] <= r2:
-            total += 1
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    out_src = np.empty(total, dtype=np.int64)
-    out_dst = np.empty(total, dtype=np.int64)
-    a = np.empty(total)
-    b = np.empty(total)
-    c = np.empty(total)
-    m = 0
-    for k in range(und.shape[0]):
-        u = und[k]
-        if a_u[u] <= r2:
-            out_src[m], out_dst[m] = src[k], dst[k]
-            a[m], b[m], c[m] = a_u[u], b_u[u], c_u[u]
-            indptr[src[k] + 1] += 1
-            m += 1
-    for r in range(n):
-        indptr[r + 1] += indptr[r]
-    return indptr, out_src, out_dst, a, b, c
-
-
-_differences = Twin(_differences_loop)
-_within = Twin(_within_loop)
+_differences = Twin("differences")
+_within = Twin("within")
 
 
 class PairIndex:
