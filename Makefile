@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-readme fuzz explore lint bench bench-logging bench-sweep stores clean
 
-$(STAMP): pyproject.toml setup.py netswarm/_kernels.c
+$(STAMP): pyproject.toml setup.py $(wildcard netswarm/kernels_c/*)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'

@@ -1,4 +1,4 @@
-"""Type stubs of netswarm._kernels (netswarm/_kernels.c): the compiled twins of netswarm.compiled."""
+"""Type stubs of netswarm._kernels (C in netswarm/kernels_c/): the compiled twins of netswarm.compiled."""
 
 import numpy as np
 from numpy.typing import NDArray

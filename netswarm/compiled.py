@@ -1,6 +1,6 @@
 """Compiled twins of hot numpy functions (issue #16), and whether calls use them.
 
-A twin is a C function (``netswarm/_kernels.c``, built with the package) that repeats the arithmetic of
+A twin is a C function (``netswarm/kernels_c/``, built with the package) that repeats the arithmetic of
 a numpy reference in the same order, so the two give the same floats bit for bit: the tests compare
 them on random inputs, and whole runs with every call on its twin against runs on numpy alone. Only
 elementwise IEEE operations (+, -, *, /, sqrt, comparisons), sums in the reference's own order and

@@ -58,6 +58,12 @@ def test_a_bad_argument_to_a_twin_raises_instead_of_reading_outside_an_array() -
         _kernels.sum_by_owner(np.array([0, 1]), np.ones((2, 2)), 3)
     with pytest.raises(IndexError, match="counts"):
         _kernels.expand_arrivals(np.zeros((1, 4)), np.array([3]), np.arange(2), 4, np.array([0, 1]), 1, 8)
+    with pytest.raises(ValueError, match=r"n_robots: must be a size \(>= 0\)"):
+        _kernels.sum_by_owner(np.array([0]), np.ones((1, 3)), -1)
+    with pytest.raises(TypeError, match="desired_m: must be a number"):
+        _kernels.edge_forces(np.ones((1, 3)), np.ones(1), "far", 1.0, 1.0, True, 1.0)
+    with pytest.raises(TypeError, match="sum_by_owner: takes 3 arguments, got 2"):
+        _kernels.sum_by_owner(np.array([0]), np.ones((1, 3)))
 
 
 def test_a_twin_writes_through_to_an_array_that_is_not_contiguous() -> None:

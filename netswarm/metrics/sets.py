@@ -1,5 +1,5 @@
 """The comparisons of tables and true links the metrics make every control round, with their compiled
-twins (netswarm.compiled, C in netswarm/_kernels.c).
+twins (netswarm.compiled; C in netswarm/kernels_c/metrics.c).
 
 * :func:`component_minima`: each robot's smallest connected id in the true Rc-graph (connected fraction,
   "ever split", member loss);
