@@ -53,8 +53,7 @@ def edge_forces(diff: FloatArray, dist: FloatArray, *, desired_m: float, range_m
     spring = law is not AttractionLaw.PAPER
     gain = forces.spring_gain_for(desired_m, range_m, spring_gain) if spring else 0.0
     floor_r = forces.repulsion_floor(desired_m, repulsion_m3)
-    return _edge_forces(diff, dist, float(desired_m), float(repulsion_m3), float(floor_r), spring,
-                        float(gain))
+    return _edge_forces(diff, dist, desired_m, repulsion_m3, floor_r, spring, gain)
 
 
 def sum_by_owner(owner: IntArray, vectors: FloatArray, n_robots: int) -> FloatArray:

@@ -125,7 +125,7 @@ def count_present(sorted_keys: IntArray, query: IntArray) -> int:
     """:func:`count_present_numpy` (or its compiled twin)."""
     if not Twin.use():
         return count_present_numpy(sorted_keys, query)
-    return int(_count_present(sorted_keys, query))
+    return _count_present(sorted_keys, query)
 
 
 def entry_offsets(position: FloatArray, keys: IntArray, n: int) -> FloatArray:

@@ -78,8 +78,7 @@ def hello_rows(t_s: NDArray[np.float64], senders: NDArray[np.int64], seqs: NDArr
     holds, per robot, the fields from ``role`` to ``stretch_m`` as this period's HELLOs carry them.
     """
     if Twin.use():
-        return _hello_rows(t_s, senders, seqs, float(t0_s), believed_m, velocity_mps, advertised,
-                           float(advert_step))
+        return _hello_rows(t_s, senders, seqs, t0_s, believed_m, velocity_mps, advertised, advert_step)
     m = senders.shape[0]
     rows = np.empty((m, HELLO_WIDTH))
     rows[:, 0] = senders
