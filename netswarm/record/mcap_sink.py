@@ -93,6 +93,8 @@ __all__ = ["EPOCH_NS", "LiveOptions", "McapRecorder", "RecordingError", "incompl
 EPOCH_NS = 946_684_800 * 1_000_000_000  # 2000-01-01T00:00:00Z: fixed, so equal runs give equal files
 SCHEMA_VERSION = "1"
 STATIC_RESEND_S = 30.0  # sim seconds between resends of the path and source/destination markers
+CHUNK_BYTES = 4 << 20  # uncompressed bytes per MCAP chunk: two zstd jobs of 2 MiB (level 1)
+COMPRESSION_THREADS = 2  # zstd workers per chunk
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
@@ -202,10 +204,13 @@ class McapRecorder:
         self._file = GuardedFile(os.fdopen(fd, "wb"))
         self._quiet = _SdkWriteFailureFilter(self._file)
         logging.getLogger(_SDK_LOGGER).addFilter(self._quiet)
-        # zstd level 1 on one worker thread: at N = 1000 compression is most of the logging cost, and
-        # this pair measured 15x -> 28x real time against level 3 in-thread, for ~9 % larger files.
+        # zstd level 1: at N = 1000 compression is most of the logging cost, and level 1 measured
+        # 15x -> 28x real time against level 3, for ~9 % larger files. The writer compresses a full
+        # chunk inside the log() call that fills it, so one worker thread buys nothing; two workers on
+        # 4 MiB chunks (two zstd jobs each) took a 60 s run's messages in 0.19-0.23 s against 0.27-0.36 s.
+        # zstd's output does not depend on the number of workers: the same run, the same file.
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="", compression_level=1,
-                                   compression_threads=1)
+                                   compression_threads=COMPRESSION_THREADS, chunk_size=CHUNK_BYTES)
         self._writer = foxglove.open_mcap(self._file, context=self.ctx, writer_options=options)
         # What identifies the run goes first and straight to disk: a file cut short by a crash still
         # names its scenario, seed and version once recovered (``netswarm recover``).
