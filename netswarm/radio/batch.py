@@ -87,8 +87,7 @@ def candidate_distances(indptr: IntArray, senders: IntArray, t_s: FloatArray, t0
     """:func:`candidate_distances_numpy` (or its compiled twin, netswarm.compiled)."""
     if not Twin.use():
         return candidate_distances_numpy(indptr, senders, t_s, t0_s, a, b2, c, dst)
-    hello_of, receiver, d2 = _candidate_distances(indptr, senders, t_s, t0_s, a, b2, c, dst)
-    return hello_of, receiver, d2
+    return _candidate_distances(indptr, senders, t_s, t0_s, a, b2, c, dst)
 
 
 def add_latencies_numpy(total_s: float, latency_s: float, counts: IntArray) -> float:

@@ -93,7 +93,7 @@ __all__ = ["EPOCH_NS", "LiveOptions", "McapRecorder", "RecordingError", "incompl
 EPOCH_NS = 946_684_800 * 1_000_000_000  # 2000-01-01T00:00:00Z: fixed, so equal runs give equal files
 SCHEMA_VERSION = "1"
 STATIC_RESEND_S = 30.0  # sim seconds between resends of the path and source/destination markers
-CHUNK_BYTES = 4 << 20  # uncompressed bytes per MCAP chunk: two zstd jobs of 2 MiB (level 1)
+CHUNK_BYTES = 4 << 20  # uncompressed bytes per MCAP chunk: big enough for the zstd workers to share
 COMPRESSION_THREADS = 2  # zstd workers per chunk
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -207,7 +207,7 @@ class McapRecorder:
         # zstd level 1: at N = 1000 compression is most of the logging cost, and level 1 measured
         # 15x -> 28x real time against level 3, for ~9 % larger files. The writer compresses a full
         # chunk inside the log() call that fills it, so one worker thread buys nothing; two workers on
-        # 4 MiB chunks (two zstd jobs each) took a 60 s run's messages in 0.19-0.23 s against 0.27-0.36 s.
+        # 4 MiB chunks took a 60 s run's messages in 0.19-0.23 s against 0.27-0.36 s.
         # zstd's output does not depend on the number of workers: the same run, the same file.
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="", compression_level=1,
                                    compression_threads=COMPRESSION_THREADS, chunk_size=CHUNK_BYTES)
