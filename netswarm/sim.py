@@ -24,6 +24,7 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
+from netswarm.allocator import pad_heap
 from netswarm.build import (
     SETTLED_FRACTION,
     build_extra_metrics,
@@ -71,6 +72,7 @@ class SwarmRun:
 
     def __init__(self, scenario: Scenario, seed: int, recorder: Recorder,
                  progress: ProgressFn | None) -> None:
+        pad_heap()  # once per process: every step's arrays reuse heap pages (netswarm.allocator)
         self.sc = scenario
         self.seed = seed
         self.rec = recorder
