@@ -9,9 +9,13 @@ Cases and targets (issue #16, on this project's 2-core machine, nothing else run
   n100k      N = 100,000, 10 % loss, 10 sim s                           runs, peak <= 8 GiB
   scale      N = 100 ... 30,000, 10 % loss, 30 sim s each               wall per sim second ~ N^1.1 or better
 
-Each case runs in its own process, so its peak resident memory (``ru_maxrss``) is its own. Prints
-numbers; asserts nothing. Run: ``python analysis/bench.py [--quick] [--only CASE ...]``; ``--quick``
-shortens the long cases and stops the scaling points at N = 3000 (the skipped cases say so).
+Each case runs in its own process, so its peak resident memory (``ru_maxrss``) is its own. The cases
+up to N = 10,000 run ``--repeat`` times (default 3), each in a fresh process, and print the fastest run
+and the median: this project's shared machines change speed by a third within minutes, and the fastest
+of a few runs is what the code costs with nothing else on the host (as ``timeit`` reports), the median
+what a user should expect. Prints numbers; asserts nothing. Run: ``python analysis/bench.py [--quick]
+[--repeat K] [--only CASE ...]``; ``--quick`` shortens the long cases and stops the scaling points at
+N = 3000 (the skipped cases say so).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import argparse
 import json
 import math
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -86,12 +91,20 @@ def child(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
     return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
 
 
-def row(label: str, r: dict[str, float], target: str) -> None:
+def row(label: str, runs: list[dict[str, float]], target: str) -> None:
+    """One line for a case: its fastest run, and the median wall time and RTF when it ran more than once
+    (every run simulates the same, so only the wall time differs; peak memory is the largest)."""
+    r = min(runs, key=lambda x: x["wall_s"])
     rtf = r["sim_s"] / r["wall_s"]
     extra = "" if math.isnan(r["file_bytes"]) else f"   file {r['file_bytes'] / 2**20:7.1f} MiB"
+    peak = max(x["peak_bytes"] for x in runs)
+    spread = ""
+    if len(runs) > 1:
+        med = statistics.median(x["wall_s"] for x in runs)
+        spread = f"   median of {len(runs)}: {med:6.2f} s {r['sim_s'] / med:7.1f}x"
     print(f"{label:<28s} sim {r['sim_s']:7.1f} s   wall {r['wall_s']:7.2f} s   RTF {rtf:7.1f}x   "
-          f"events {int(r['events']):>10,d}   peak {r['peak_bytes'] / 2**20:7.0f} MiB{extra}   "
-          f"(target {target})", flush=True)
+          f"events {int(r['events']):>10,d}   peak {peak / 2**20:7.0f} MiB{extra}   "
+          f"(target {target}){spread}", flush=True)
 
 
 CASES = {
@@ -108,6 +121,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true",
                     help="N = 1000 for 120 sim s, N = 10,000 for 20; no N = 100,000; scaling to N = 3000")
+    ap.add_argument("--repeat", type=int, default=3, metavar="K",
+                    help="runs of each case up to N = 10,000 (fastest and median printed; default 3)")
     ap.add_argument("--only", nargs="+", choices=[*CASES, "scale"], help="run only these cases")
     ap.add_argument("--case", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, help=argparse.SUPPRESS)
@@ -115,6 +130,8 @@ def main() -> None:
     if args.case:  # child process: one case, result as JSON on stdout
         print(json.dumps(one_case(args.case, args.quick, args.out)))
         return
+    if args.repeat < 1:
+        ap.error(f"--repeat: must be at least 1, got {args.repeat}")
     wanted = set(args.only or [*CASES, "scale"])
     with tempfile.TemporaryDirectory() as tmp:
         for case, (label, target) in CASES.items():
@@ -123,14 +140,15 @@ def main() -> None:
             if case == "n100k" and args.quick:
                 print(f"{label:<28s} skipped (--quick)")
                 continue
-            row(label, child(case, args.quick, Path(tmp)), target)
+            k = 1 if case == "n100k" else args.repeat
+            row(label, [child(case, args.quick, Path(tmp)) for _ in range(k)], target)
         if "scale" in wanted:
             sizes = QUICK_SCALE_SIZES if args.quick else SCALE_SIZES
             per_s: dict[int, float] = {}
             for n in sizes:
                 r = child(f"scale{n}", args.quick, Path(tmp))
                 per_s[n] = r["wall_s"] / r["sim_s"]
-                row(f"scale  N={n:,d}", r, "exponent")
+                row(f"scale  N={n:,d}", [r], "exponent")
             lo, hi = sizes[0], sizes[-1]
             exponent = math.log(per_s[hi] / per_s[lo]) / math.log(hi / lo)
             print(f"wall-per-sim-second exponent between N={lo:,d} and N={hi:,d}: {exponent:.2f} "
