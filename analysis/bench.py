@@ -11,11 +11,15 @@ Cases and targets (issue #16, on this project's 2-core machine, nothing else run
 
 Each case runs in its own process, so its peak resident memory (``ru_maxrss``) is its own. The cases
 up to N = 10,000 run ``--repeat`` times (default 3), each in a fresh process, and print the fastest run
-and the median: this project's shared machines change speed by a third within minutes, and the fastest
-of a few runs is what the code costs with nothing else on the host (as ``timeit`` reports), the median
-what a user should expect. Prints numbers; asserts nothing. Run: ``python analysis/bench.py [--quick]
-[--repeat K] [--only CASE ...]``; ``--quick`` shortens the long cases and stops the scaling points at
-N = 3000 (the skipped cases say so).
+and the median: this project's shared machines change speed by a third or more within minutes, and
+the fastest of a few runs is what the code costs with nothing else on the host (as ``timeit``
+reports), the median what a user should expect. Before each run the parent times a fixed workload that
+is no part of netswarm (a bare SimPy loop: 1,000 processes with 1 s timeouts for 600 s, 600,000 events)
+and the line gives it for the fastest run (``host``): 0.6-0.7 s when the host is quiet; the same loop
+took up to three times as long in this machine's slow minutes, with no CPU time stolen that the guest
+could see, so a line tells the code's cost only beside a quiet ``host``. Prints numbers; asserts
+nothing. Run: ``python analysis/bench.py [--quick] [--repeat K] [--only CASE ...]``; ``--quick``
+shortens the long cases and stops the scaling points at N = 3000 (the skipped cases say so).
 """
 
 from __future__ import annotations
@@ -29,7 +33,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Generator
 from pathlib import Path
+
+import simpy
 
 from netswarm.config import Scenario, parse_scenario
 from netswarm.sim import run
@@ -86,9 +93,29 @@ def one_case(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
             "peak_bytes": peak, "file_bytes": math.nan}
 
 
+def host_check_s() -> float:
+    """Seconds a bare SimPy loop takes (1,000 processes, 1 s timeouts, 600 s: 600,000 events): how
+    fast the host runs Python now, whatever netswarm does."""
+    def tick(env: simpy.Environment, phase_s: float) -> Generator[simpy.Event, None, None]:
+        yield env.timeout(phase_s)
+        while True:
+            yield env.timeout(1.0)
+
+    env = simpy.Environment()
+    for i in range(1000):
+        env.process(tick(env, i / 1000))
+    t0 = time.perf_counter()
+    env.run(until=600.0)
+    return time.perf_counter() - t0
+
+
 def child(case: str, quick: bool, out_dir: Path) -> dict[str, float]:
     cmd = [sys.executable, __file__, "--case", case, "--out", str(out_dir)] + (["--quick"] if quick else [])
-    return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    host_s = host_check_s()
+    result: dict[str, float] = json.loads(subprocess.run(cmd, check=True, capture_output=True,
+                                                         text=True).stdout)
+    result["host_s"] = host_s
+    return result
 
 
 def row(label: str, runs: list[dict[str, float]], target: str) -> None:
@@ -104,7 +131,7 @@ def row(label: str, runs: list[dict[str, float]], target: str) -> None:
         spread = f"   median of {len(runs)}: {med:6.2f} s {r['sim_s'] / med:7.1f}x"
     print(f"{label:<28s} sim {r['sim_s']:7.1f} s   wall {r['wall_s']:7.2f} s   RTF {rtf:7.1f}x   "
           f"events {int(r['events']):>10,d}   peak {peak / 2**20:7.0f} MiB{extra}   "
-          f"(target {target}){spread}", flush=True)
+          f"(target {target})   host {r['host_s']:4.2f} s{spread}", flush=True)
 
 
 CASES = {
