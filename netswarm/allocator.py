@@ -3,10 +3,10 @@
 Every control step allocates and frees the same few hundred kilobytes of numpy arrays (the neighbour
 table's view, the forces, the medium's candidate pairs). glibc's ``malloc`` hands memory at the top of
 its heap back to the kernel once more than its trim threshold lies free there, and takes it back on the
-next allocation, page by page: a run of N = 1000 for 600 simulated seconds took 30,000-140,000 minor
-page faults that way, 0.1-0.3 s of kernel time in a 3-4 s run, every page zeroed again. With
+next allocation, page by page: a run of N = 1000 for 600 simulated seconds took 31,000-141,000 minor
+page faults that way, 0.07-0.30 s of kernel time in a 3-4 s run, every page zeroed again. With
 ``M_TOP_PAD`` at 16 MiB the heap keeps that much free at its top when it trims and grows by as much,
-so the same run takes about 2,800 faults (measured 2026-12-25; README, Performance).
+so the same run takes 2,650-2,900 faults (measured 2026-12-25; README, Performance).
 
 This is an allocator setting, process-wide, with no effect on any result: memory it keeps is at most
 the pad. It is applied once, when the first run is built (``SwarmRun``), on glibc only; elsewhere

@@ -48,7 +48,7 @@ def broadcast_hello(
     block = rng.uniform(-jitter_s, jitter_s, JITTER_BLOCK).tolist() if jitter_s > 0 else [0.0] * JITTER_BLOCK
     # One timer event for the robot's whole life, re-armed every period: what env.timeout(wait) would
     # schedule (the same time, priority and event id, so the same run), without a new Timeout per HELLO
-    # (measured: 0.19 s of 600,000 HELLOs, N = 1000 for 600 s, about 5 % of that run).
+    # (measured on the HELLO path alone, 1,000 processes for 600 s: 1.00 -> 0.82 s of 600,000 HELLOs).
     beacon = simpy.Event(env)
     beacon._ok, beacon._value = True, None
     schedule = env.schedule
