@@ -15,7 +15,7 @@ and the median: this project's shared machines change speed by a third or more w
 the fastest of a few runs is what the code costs with nothing else on the host (as ``timeit``
 reports), the median what a user should expect. Before each run the parent times a fixed workload that
 is no part of netswarm (a bare SimPy loop: 1,000 processes with 1 s timeouts for 600 s, 600,000 events)
-and the line gives it for the fastest run (``host``): 0.6-0.7 s when the host is quiet; the same loop
+and the line gives it for the fastest run (``host``): 0.5-0.7 s when the host is quiet; the same loop
 took up to three times as long in this machine's slow minutes, with no CPU time stolen that the guest
 could see, so a line tells the code's cost only beside a quiet ``host``. Prints numbers; asserts
 nothing. Run: ``python analysis/bench.py [--quick] [--repeat K] [--only CASE ...]``; ``--quick``
