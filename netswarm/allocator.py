@@ -40,7 +40,7 @@ def pad_heap(pad_bytes: int = HEAP_PAD_BYTES) -> bool:
                 libc = ctypes.CDLL(None)
                 _applied = bool(libc.mallopt(ctypes.c_int(_M_TOP_PAD), ctypes.c_int(pad_bytes)))
             except (OSError, AttributeError):
-                _applied = False  # a libc without mallopt: the allocator stays as it is
+                pass  # a libc without mallopt: the allocator stays as it is (and _applied False)
     return _applied
 
 

@@ -38,7 +38,7 @@ def test_the_pad_is_set_once_and_every_later_call_gives_the_first_answer() -> No
     assert allocator.pad_heap() is first
     assert allocator.pad_heap(1) is first
     # This project's machines run glibc (Debian): there the pad is set.
-    if (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc"):
+    if allocator._is_glibc():
         assert first is True
 
 
